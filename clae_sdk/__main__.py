@@ -1,0 +1,5 @@
+"""``python -m clae_sdk`` runs the CLI."""
+
+from clae_sdk.cli import run
+
+run()

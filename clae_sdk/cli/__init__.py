@@ -1,0 +1,85 @@
+"""The ``clae`` command line: one module per command group, plugins add their own."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from clae_sdk.cli import plugins as plugins_cmd
+from clae_sdk.cli import probe as probe_cmd
+from clae_sdk.cli import sae as sae_cmd
+from clae_sdk.errors import ClaeError
+
+
+def _add_builtin_commands(app: typer.Typer) -> None:
+    app.command("plugins")(plugins_cmd.plugins)
+    app.add_typer(sae_cmd.app, name="sae")
+    app.command("probe")(probe_cmd.probe)
+    try:
+        from clae_sdk.cli import sim as sim_cmd
+    except ImportError:  # the simulator is optional while it is being built
+        return
+    app.add_typer(sim_cmd.app, name="sim")
+
+
+def make_app() -> typer.Typer:
+    """A fresh typer app with the built-in commands and every plugin's commands."""
+    from clae_sdk.plugins import get_registry, pm
+
+    app = typer.Typer(
+        name="clae",
+        help="CLAE SDK: steer a frozen robot policy by editing one activation.",
+        no_args_is_help=True,
+        rich_markup_mode="rich",
+        pretty_exceptions_enable=False,
+        add_completion=False,
+    )
+
+    @app.callback()
+    def _root() -> None:
+        """CLAE SDK: steer a frozen robot policy by editing one activation."""
+
+    _add_builtin_commands(app)
+    registry = get_registry()
+    for impl in pm.hook.clae_register_commands.get_hookimpls():
+        try:
+            impl.function(app=app)
+        except Exception as exc:
+            registry.errors.append(
+                f"plugin {impl.plugin_name!r}: clae_register_commands failed: "
+                f"{type(exc).__name__}: {exc}"
+            )
+    return app
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; usage and input errors are one line on stderr with exit code 2."""
+    from clae_sdk.plugins import get_registry
+
+    app = make_app()
+    for line in get_registry().errors:
+        print(f"warning: {line}", file=sys.stderr)
+    command = typer.main.get_command(app)
+    try:
+        result = command.main(args=argv, prog_name="clae", standalone_mode=False)
+    except typer.TyperException as exc:  # usage errors (exit code 2) and other CLI errors
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        message = exc.format_message()
+        if type(exc).__name__ == "NoArgsIsHelpError":  # help was printed already
+            return 0
+        print(message if "\n" in message else f"error: {message}{hint}", file=sys.stderr)
+        return exc.exit_code
+    except ClaeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except typer.Abort:
+        print("aborted", file=sys.stderr)
+        return 130
+    return result if isinstance(result, int) else 0
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

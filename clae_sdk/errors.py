@@ -1,0 +1,19 @@
+"""Errors the SDK raises for bad user input; the CLI prints them as one line."""
+
+from __future__ import annotations
+
+
+class ClaeError(Exception):
+    """A user-facing error: bad input, a bad file, a missing artifact."""
+
+
+class UnknownNameError(ClaeError, KeyError):
+    """A name that is not registered; the message lists what is available."""
+
+    def __init__(self, what: str, name: str, available: list[str]):
+        self.what, self.name, self.available = what, name, available
+        listed = ", ".join(available) if available else "(none registered)"
+        super().__init__(f"unknown {what} {name!r}; available: {listed}")
+
+    def __str__(self) -> str:
+        return self.args[0]

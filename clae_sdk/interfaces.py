@@ -1,0 +1,29 @@
+"""The public interfaces a plugin author implements, in one import.
+
+``from clae_sdk.interfaces import Behavior, EditForm, hookimpl, ...``
+"""
+
+from clae_sdk.behavior import Behavior
+from clae_sdk.edits import EditForm, EditTarget, LatentEditForm
+from clae_sdk.hookspecs import hookimpl
+from clae_sdk.intervention import InterventionPoint
+from clae_sdk.policies.base import Policy
+from clae_sdk.probe import ProbeMetric
+from clae_sdk.rewards import RewardTerm
+from clae_sdk.sae.base import SAEBasis, SAEConfig
+from clae_sdk.sim.scenario import Scenario
+
+__all__ = [
+    "Behavior",
+    "EditForm",
+    "EditTarget",
+    "InterventionPoint",
+    "LatentEditForm",
+    "Policy",
+    "ProbeMetric",
+    "RewardTerm",
+    "SAEBasis",
+    "SAEConfig",
+    "Scenario",
+    "hookimpl",
+]

@@ -1,0 +1,113 @@
+"""Probing: which SAE latents track a behavior, scored to be stable across trajectories.
+
+For latent ``j`` and rollout metric ``y``, ``rho_js`` is the Pearson correlation on
+trajectory split ``s``; the split-stable score is ``S_j = mean_s |rho_js| - std_s |rho_js|``.
+Several metrics combine by averaging their scores. ``S_b = TopK_j S_j``.
+"""
+
+from __future__ import annotations
+
+import json
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+
+from clae_sdk.errors import ClaeError
+
+
+class ProbeMetric(ABC):
+    """A per-step scalar computed from a rollout record, used to find behavior latents.
+
+    A plugin author sets ``name`` and implements ``compute(record)``: ``record`` maps
+    column names (``"velocity"``, ``"position"``, ``"goal"``... each ``N x ...``) to
+    tensors of the same length ``N``; the result is a ``N`` float tensor.
+    """
+
+    name: str
+    columns: tuple[str, ...] = ()
+
+    @abstractmethod
+    def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """One value per recorded step."""
+
+
+def pearson(latents: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Pearson correlation of every latent column (``N x d``) with ``y`` (``N``); 0 if constant."""
+    latents = latents.double() - latents.double().mean(0)
+    y = y.double() - y.double().mean()
+    denom = latents.norm(dim=0) * y.norm()
+    rho = (latents * y[:, None]).sum(0) / denom.clamp_min(1e-12)
+    return torch.where(denom > 1e-12, rho, torch.zeros_like(rho))
+
+
+def split_ids(traj_ids: torch.Tensor, n_splits: int) -> torch.Tensor:
+    """Assign each step to one of ``n_splits`` folds by its trajectory (whole trajectories)."""
+    unique, inverse = torch.unique(traj_ids, return_inverse=True)
+    if len(unique) < n_splits:
+        raise ClaeError(f"probing needs at least {n_splits} trajectories, got {len(unique)}")
+    return inverse % n_splits
+
+
+def split_stable_scores(
+    latents: torch.Tensor, y: torch.Tensor, traj_ids: torch.Tensor, n_splits: int = 5
+) -> torch.Tensor:
+    """``S_j = mean_s |rho_js| - std_s |rho_js|`` for every latent ``j``."""
+    folds = split_ids(traj_ids, n_splits)
+    rhos = torch.stack([pearson(latents[folds == s], y[folds == s]).abs() for s in range(n_splits)])
+    return (rhos.mean(0) - rhos.std(0, unbiased=False)).float()
+
+
+@dataclass
+class ProbeResult:
+    """Selected latents with every latent's combined and per-metric score."""
+
+    selected: list[int]
+    scores: list[float]
+    per_metric: dict[str, list[float]]
+    k: int
+    n_splits: int
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(asdict(self), indent=2) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> ProbeResult:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+            return cls(**data)
+        except (OSError, json.JSONDecodeError, TypeError) as exc:
+            raise ClaeError(f"{path}: not a probe result file ({exc})") from exc
+
+
+def probe(
+    latents: torch.Tensor,
+    metrics: Mapping[str, torch.Tensor],
+    traj_ids: torch.Tensor,
+    k: int,
+    n_splits: int = 5,
+) -> ProbeResult:
+    """Score every latent against each metric, average the scores, keep the top ``k``."""
+    if not metrics:
+        raise ClaeError("probing needs at least one metric")
+    if not 1 <= k <= latents.shape[-1]:
+        raise ClaeError(f"k must be in [1, {latents.shape[-1]}], got {k}")
+    per_metric = {
+        name: split_stable_scores(latents, y.reshape(-1), traj_ids, n_splits)
+        for name, y in metrics.items()
+    }
+    combined = torch.stack(list(per_metric.values())).mean(0)
+    selected = torch.topk(combined, k).indices.tolist()
+    return ProbeResult(
+        selected=selected,
+        scores=combined.tolist(),
+        per_metric={name: s.tolist() for name, s in per_metric.items()},
+        k=k,
+        n_splits=n_splits,
+    )

@@ -1,0 +1,16 @@
+"""Builders shared by tests."""
+
+import torch
+
+
+def planted_dictionary(d_in=30, n_dirs=32, n=20000, active=3, seed=0):
+    """Activations built from a known sparse dictionary: ``x = codes @ D + bias``."""
+    g = torch.Generator().manual_seed(seed)
+    directions = torch.randn(n_dirs, d_in, generator=g)
+    directions /= directions.norm(dim=1, keepdim=True)
+    codes = torch.zeros(n, n_dirs)
+    idx = torch.stack([torch.randperm(n_dirs, generator=g)[:active] for _ in range(n)])
+    mags = 1.0 + 2.0 * torch.rand(n, active, generator=g)
+    codes.scatter_(1, idx, mags)
+    bias = 0.3 * torch.randn(d_in, generator=g)
+    return codes @ directions + bias, directions, codes

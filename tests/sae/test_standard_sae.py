@@ -1,0 +1,108 @@
+import json
+
+import pytest
+import torch
+from helpers import planted_dictionary
+
+from clae_sdk.errors import ClaeError, UnknownNameError
+from clae_sdk.intervention import InterventionPoint
+from clae_sdk.policies.attention import AttentionNavPolicy
+from clae_sdk.sae import SAETrainConfig, StandardSAE, StandardSAEConfig, load_sae, save_sae
+from clae_sdk.sae.metrics import dead_latents, explained_variance, l0, spliced_action_error
+from clae_sdk.sae.training import train_sae
+
+
+@pytest.fixture(scope="module")
+def trained():
+    x, directions, _ = planted_dictionary()
+    torch.manual_seed(0)
+    sae = StandardSAE(StandardSAEConfig(d_in=30, d_sae=64, l1_coefficient=0.1))
+    history = train_sae(sae, x, SAETrainConfig(steps=3000, batch_size=512, lr=3e-3,
+                                               l1_warm_up_steps=300), progress=False)
+    return sae, x, directions, history
+
+
+def test_recovers_planted_dictionary(trained):
+    sae, x, directions, _ = trained
+    assert explained_variance(sae, x) >= 0.98
+    cos = (directions @ sae.W_dec.T).max(dim=1).values  # decoder rows are unit norm
+    assert (cos >= 0.9).float().mean() >= 0.8
+    assert 2.0 <= l0(sae, x) <= 16.0  # sparse: three directions are active per sample
+
+
+def test_decoder_norm_folded_without_changing_outputs(trained):
+    sae, x, _, _ = trained
+    assert torch.allclose(sae.W_dec.norm(dim=1), torch.ones(64), atol=1e-5)
+    before = sae(x[:100])
+    clone = StandardSAE(sae.cfg)
+    clone.load_state_dict(sae.state_dict())
+    with torch.no_grad():  # same outputs, decoder rows of norm 3
+        clone.W_dec *= 3.0
+        clone.W_enc /= 3.0
+        clone.b_enc /= 3.0
+    assert torch.allclose(clone(x[:100]), before, atol=1e-5)
+    clone.fold_W_dec_norm()
+    assert torch.allclose(clone.W_dec.norm(dim=1), torch.ones(64), atol=1e-5)
+    assert torch.allclose(clone(x[:100]), before, atol=1e-5)
+
+
+def test_training_log_counts_dead_latents(trained):
+    _, _, _, history = trained
+    assert history[-1]["loss"] < history[0]["loss"]
+    assert {"mse", "l1", "dead_latents", "l1_scale"} <= set(history[-1])
+    assert history[0]["l1_scale"] < 1.0 == history[-1]["l1_scale"]
+
+
+def test_dead_latents_metric():
+    sae = StandardSAE(StandardSAEConfig(d_in=4, d_sae=3))
+    with torch.no_grad():
+        sae.W_enc.copy_(torch.tensor([[1.0, 0, -1], [0, 0, 0], [0, 0, 0], [0, 0, 0]]))
+        sae.b_enc.zero_()
+        sae.b_dec.zero_()
+    x = torch.tensor([[1.0, 0, 0, 0], [2.0, 0, 0, 0]])
+    assert dead_latents(sae, x) == 2
+
+
+def test_save_load_roundtrip(tmp_path, trained):
+    sae = trained[0]
+    save_sae(sae, tmp_path / "sae")
+    cfg = json.loads((tmp_path / "sae" / "cfg.json").read_text())
+    assert cfg["architecture"] == "standard" and cfg["d_sae"] == 64
+    loaded = load_sae(tmp_path / "sae")
+    x = torch.randn(10, 30)
+    assert torch.equal(loaded(x), sae(x))
+
+
+def test_load_rejects_wrong_shape_and_architecture(tmp_path, trained):
+    save_sae(trained[0], tmp_path / "sae")
+    cfg_path = tmp_path / "sae" / "cfg.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg_path.write_text(json.dumps({**cfg, "d_sae": 32}))
+    with pytest.raises(ClaeError, match=r"tensor 'W_dec' has shape \(64, 30\).*d_sae=32"):
+        load_sae(tmp_path / "sae")
+    cfg_path.write_text(json.dumps({**cfg, "architecture": "gated"}))
+    with pytest.raises(UnknownNameError, match="unknown SAE basis 'gated'; available: standard"):
+        load_sae(tmp_path / "sae")
+    cfg_path.write_text(json.dumps({k: v for k, v in cfg.items() if k != "architecture"}))
+    with pytest.raises(ClaeError, match="missing field 'architecture'"):
+        load_sae(tmp_path / "sae")
+    cfg_path.write_text(json.dumps({**cfg, "l1_coeff": 1.0}))
+    with pytest.raises(ClaeError, match="unknown field.*l1_coeff"):
+        load_sae(tmp_path / "sae")
+    (tmp_path / "sae" / "sae_weights.safetensors").write_bytes(b"not a safetensors file")
+    cfg_path.write_text(json.dumps(cfg))
+    with pytest.raises(ClaeError, match="not a readable safetensors file"):
+        load_sae(tmp_path / "sae")
+
+
+def test_spliced_action_error_small_for_good_sae():
+    torch.manual_seed(0)
+    policy = AttentionNavPolicy().eval()
+    point = InterventionPoint("fused")
+    obs = torch.randn(4000, 40)
+    acts = point.read(policy, obs).detach()
+    sae = StandardSAE(StandardSAEConfig(d_in=30, d_sae=90, l1_coefficient=1e-4))
+    train_sae(sae, acts, SAETrainConfig(steps=1500, lr=3e-3), progress=False)
+    err = spliced_action_error(sae, policy, point, obs)
+    untrained = StandardSAE(StandardSAEConfig(d_in=30, d_sae=90))
+    assert err < 0.05 * spliced_action_error(untrained, policy, point, obs)
