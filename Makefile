@@ -17,6 +17,7 @@ $(STAMP): pyproject.toml $(addsuffix pyproject.toml,$(PLUGIN_DIRS))
 	@touch $(STAMP)
 
 demo: $(STAMP)
+	$(VENV)/bin/clae plugins
 	$(PY) examples/toy_steering.py
 
 test: $(STAMP)

@@ -6,6 +6,8 @@ import sys
 
 import typer
 
+from clae_sdk.cli import base as base_cmd
+from clae_sdk.cli import eval as eval_cmd
 from clae_sdk.cli import plugins as plugins_cmd
 from clae_sdk.cli import probe as probe_cmd
 from clae_sdk.cli import sae as sae_cmd
@@ -16,6 +18,10 @@ def _add_builtin_commands(app: typer.Typer) -> None:
     app.command("plugins")(plugins_cmd.plugins)
     app.add_typer(sae_cmd.app, name="sae")
     app.command("probe")(probe_cmd.probe)
+    app.add_typer(base_cmd.app, name="base")
+    app.command("eval")(eval_cmd.evaluate)
+    from clae_sdk.cli import telemetry as telemetry_cmd
+    app.add_typer(telemetry_cmd.app, name="telemetry")
     try:
         from clae_sdk.cli import sim as sim_cmd
     except ImportError:  # the simulator is optional while it is being built

@@ -48,12 +48,18 @@ class TokenAttention(nn.Module):
 
 
 class AttentionNavPolicy(nn.Module):
-    """``obs (..., 40) -> thrusts (..., 4)``; the fused activation is module ``fused``."""
+    """``obs (..., 40) -> thrusts (..., 4)``; the fused activation is module ``fused``.
+
+    Observations are first standardised with fixed buffers ``obs_mean`` and ``obs_scale``
+    (set once from training data by ``set_normalization``; identity until then).
+    """
 
     def __init__(self, cfg: AttentionPolicyConfig = AttentionPolicyConfig()):
         super().__init__()
         h = cfg.hidden
         self.cfg = cfg
+        self.register_buffer("obs_mean", torch.zeros(OBS_DIM))
+        self.register_buffer("obs_scale", torch.ones(OBS_DIM))
         self.self_encoder = _encoder(SELF_DIM, h)
         self.neighbor_encoder = _encoder(NEIGHBOR_DIM, h)
         self.obstacle_encoder = _encoder(OBSTACLE_DIM, h)
@@ -62,7 +68,14 @@ class AttentionNavPolicy(nn.Module):
         self.feed_forward = nn.Sequential(nn.Linear(3 * h, 2 * h), nn.Tanh())
         self.head = nn.Linear(2 * h, cfg.action_dim)
 
+    @torch.no_grad()
+    def set_normalization(self, obs: torch.Tensor) -> None:
+        """Fix the input standardisation from a batch of observations (``N x 40``)."""
+        self.obs_mean.copy_(obs.mean(0))
+        self.obs_scale.copy_(1.0 / obs.std(0).clamp_min(1e-3))
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        obs = (obs - self.obs_mean) * self.obs_scale
         own, neighbors, obstacles = obs.split([SELF_DIM, NEIGHBOR_DIM, OBSTACLE_DIM], dim=-1)
         tokens = torch.stack(
             [self.neighbor_encoder(neighbors), self.obstacle_encoder(obstacles)], dim=-2

@@ -1,0 +1,54 @@
+"""``clae eval``: deterministic evaluation of a policy (noise off, fixed seeds)."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from clae_sdk.eval import DEFAULT_BATCH, DEFAULT_SEED
+
+LABELS = {
+    "collision_free_rate": "collision-free rate (episodes)",
+    "success_rate": "success rate (robots)",
+    "goal_distance": "mean final goal distance (m)",
+    "time_to_goal": "mean time to goal (s)",
+    "reached": "robots that reached the goal",
+    "episodes": "episodes",
+}
+
+
+def evaluate(
+    policy: Annotated[str, typer.Option(help="Registered policy name or checkpoint dir.")] = "base",
+    scenario: Annotated[str, typer.Option(help="Registered scenario.")] = "o_random",
+    episodes: Annotated[int, typer.Option(min=1)] = 1000,
+    seed: int = DEFAULT_SEED,
+    batch: Annotated[int, typer.Option(min=1, help="Episodes simulated at once.")] = DEFAULT_BATCH,
+    device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON object on stdout.")] = False,
+) -> None:
+    """Collision-free rate, success rate, goal distance and time to goal of a policy."""
+    from clae_sdk.cli.options import check_choice
+    from clae_sdk.device import resolve_device
+    from clae_sdk.eval import evaluate_policy
+    from clae_sdk.plugins import get_registry
+    from clae_sdk.policies.loading import load_policy_spec
+
+    check_choice(scenario, get_registry().names("scenarios"), "--scenario")
+    torch_device = resolve_device(device)
+    module = load_policy_spec(policy, torch_device)
+    metrics = evaluate_policy(module, scenario, episodes, seed=seed, batch=batch,
+                              device=torch_device, progress=not as_json).as_dict()
+    if as_json:
+        print(json.dumps({"policy": policy, "scenario": scenario, "seed": seed, **metrics}))
+        return
+    table = Table(title=f"{policy} on {scenario} ({episodes} deterministic episodes)")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in metrics.items():
+        shown = f"{value:.4f}" if isinstance(value, float) else str(value)
+        table.add_row(LABELS.get(key, key), shown)
+    Console().print(table)

@@ -1,0 +1,119 @@
+"""A reactive expert pilot that flies from the 40-value observation alone.
+
+The base policy is trained to imitate it (``clae base train``), so the expert sees
+exactly what the network sees: ``p - g``, ``v``, ``R``, body ``omega``, ``z``, the two
+nearest neighbors' relative state and the 3 x 3 obstacle SDF. It is a velocity field
+(saturated goal attraction, obstacle repulsion plus circulation from the SDF gradient,
+neighbor repulsion, floor guard) tracked by a cascaded controller (velocity ->
+thrust direction -> body rates -> motor thrusts through the exact motor mixer).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from clae_sdk.sim.params import CrazyflieParams
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """Gains and limits of the expert (SI units)."""
+
+    goal_gain: float = 1.2
+    max_speed: float = 1.0
+    obstacle_influence: float = 0.45  # m from the cylinder surface where avoidance starts
+    obstacle_stop: float = 0.12  # m from the surface where no approach is allowed
+    obstacle_push: float = 1.0  # 1/s: allowed approach speed per metre of clearance
+    neighbor_influence: float = 0.45  # m between centres where the sideways nudge starts
+    neighbor_stop: float = 0.25  # m between centres where no approach is allowed
+    neighbor_push: float = 1.0  # 1/s, as obstacle_push
+    min_height: float = 0.5
+    vel_gain: float = 4.0
+    max_acc_xy: float = 4.0
+    max_acc_z: float = 4.0
+    max_tilt: float = 0.6  # rad
+    att_gain: float = 12.0
+    rate_gain: float = 30.0
+
+
+def _normalize(v: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
+    return v / v.norm(dim=-1, keepdim=True).clamp_min(eps)
+
+
+class ExpertPilot:
+    """``actions = expert(obs)`` for observations of any leading shape (``... x 40``)."""
+
+    def __init__(self, cfg: ExpertConfig = ExpertConfig(), params: CrazyflieParams | None = None):
+        self.cfg = cfg
+        self.params = params or CrazyflieParams()
+        p = self.params
+        rows = [[1.0] * 4]
+        rows += [[y for x, y in p.motor_xy], [-x for x, y in p.motor_xy],
+                 [p.torque_to_thrust * c for c in p.prop_ccw]]
+        self.mixer_inv = torch.linalg.inv(torch.tensor(rows, dtype=torch.float64)).float()
+
+    def desired_velocity(self, obs: torch.Tensor) -> torch.Tensor:
+        """The velocity field at the robot (``... x 3``)."""
+        c = self.cfg
+        rel = obs[..., 0:3]
+        dist = rel.norm(dim=-1, keepdim=True)
+        v_des = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
+
+        sdf = obs[..., 31:40]
+        d0 = sdf[..., 4:5]
+        grad = torch.stack([sdf[..., 7] - sdf[..., 1], sdf[..., 5] - sdf[..., 3]], -1) / 0.2
+        n = _normalize(torch.cat([grad, torch.zeros_like(d0)], -1))
+        # circulation: inside the influence zone, turn the approach into a tangential motion
+        w = ((c.obstacle_influence - d0) / (c.obstacle_influence - c.obstacle_stop)).clamp(0, 1)
+        toward = (v_des * n).sum(-1, keepdim=True).clamp_max(0.0)
+        tangent = torch.stack([-n[..., 1], n[..., 0], torch.zeros_like(n[..., 0])], -1)
+        side = torch.sign((v_des * tangent).sum(-1, keepdim=True) + 1e-3)
+        v_des = v_des - w * toward * n - w * side * tangent * toward
+        # barrier: the approach speed may not exceed gain * (distance - stop distance)
+        v_n = (v_des * n).sum(-1, keepdim=True)
+        v_n_min = -c.obstacle_push * (d0 - c.obstacle_stop)
+        v_des = v_des + (v_n_min - v_n).clamp_min(0.0) * n
+        for k in range(2):  # neighbors: the same barrier, plus a sideways nudge
+            dp = obs[..., 19 + 6 * k: 22 + 6 * k]
+            r = dp.norm(dim=-1, keepdim=True)
+            away = -_normalize(dp)
+            v_a = (v_des * away).sum(-1, keepdim=True)
+            v_a_min = -c.neighbor_push * (r - c.neighbor_stop)
+            v_des = v_des + (v_a_min - v_a).clamp_min(0.0) * away
+            wn = ((c.neighbor_influence - r) / c.neighbor_influence).clamp(0, 1)
+            lateral = torch.stack([-away[..., 1], away[..., 0], torch.zeros_like(r[..., 0])], -1)
+            v_des = v_des + 0.5 * wn * lateral
+
+        z = obs[..., 18:19]
+        lift = ((c.min_height - z) / c.min_height).clamp(0, 1)
+        v_des = v_des + torch.cat([torch.zeros_like(v_des[..., :2]), lift], -1)
+        return v_des
+
+    def __call__(self, obs: torch.Tensor) -> torch.Tensor:
+        c, p = self.cfg, self.params
+        vel = obs[..., 3:6]
+        rot = obs[..., 6:15].unflatten(-1, (3, 3))
+        omega = obs[..., 15:18]
+        acc = c.vel_gain * (self.desired_velocity(obs) - vel)
+        acc_xy = acc[..., :2]
+        acc_xy = acc_xy * (c.max_acc_xy / acc_xy.norm(dim=-1, keepdim=True).clamp_min(
+            c.max_acc_xy))
+        acc_z = acc[..., 2:3].clamp(-c.max_acc_z, c.max_acc_z)
+        force = torch.cat([acc_xy, acc_z + p.gravity], -1)
+        horiz = force[..., :2].norm(dim=-1, keepdim=True)
+        limit = force[..., 2:3].clamp_min(0.5 * p.gravity) * torch.tan(torch.tensor(c.max_tilt))
+        force = torch.cat([force[..., :2] * (limit / horiz.clamp_min(limit)),
+                           force[..., 2:3].clamp_min(0.5 * p.gravity)], -1) * p.mass
+        b3 = rot[..., :, 2]
+        thrust = (force * b3).sum(-1, keepdim=True).clamp_min(0.0)
+        err_world = torch.linalg.cross(b3, _normalize(force), dim=-1)
+        err_body = (rot.transpose(-1, -2) @ err_world.unsqueeze(-1)).squeeze(-1)
+        omega_des = c.att_gain * err_body * torch.tensor([1.0, 1.0, 0.0])
+        inertia = torch.tensor(p.inertia)
+        torque = inertia * c.rate_gain * (omega_des - omega)
+        torque = torque + torch.linalg.cross(omega, inertia * omega, dim=-1)
+        wrench = torch.cat([thrust, torque], -1)
+        motors = wrench @ self.mixer_inv.T
+        return (2 * motors / p.thrust_max - 1).clamp(-1, 1)

@@ -1,0 +1,29 @@
+"""Simulator test fixtures: make the shipped scenarios available."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scenarios_registered():
+    """Make the shipped scenarios available even when the plugin is not pip-installed."""
+    from clae_sdk import plugins
+
+    if "o_random" not in plugins.get_registry().names("scenarios"):
+        import clae_scenarios
+
+        plugins.register_plugin(clae_scenarios, name="scenarios")
+    yield
+
+
+@pytest.fixture(scope="module", autouse=True)
+def single_thread():
+    """Small batches gain nothing from intra-op threads, and on a shared 2-core machine
+    oversubscribed OpenMP threads slow every op down by an order of magnitude."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
