@@ -14,6 +14,7 @@ import torch
 from clae_sdk.metrics import EpisodeMetrics, GoalTimer, summarize
 from clae_sdk.progress import progress_bar
 from clae_sdk.sim.core import Simulator
+from clae_sdk.telemetry.sim_stream import SimTelemetry
 
 PolicyFn = Callable[[torch.Tensor], torch.Tensor]
 DEFAULT_SEED = 1_000_003
@@ -31,8 +32,11 @@ def evaluate_policy(
     episode_seconds: float = 15.0,
     device: str | torch.device = "cpu",
     progress: bool = True,
+    telemetry: SimTelemetry | None = None,
 ) -> EpisodeMetrics:
-    """Run ``episodes`` deterministic episodes of ``policy`` (obs [E, N, 40] -> actions)."""
+    """Run ``episodes`` deterministic episodes of ``policy`` (obs [E, N, 40] -> actions).
+
+    ``telemetry`` streams env ``telemetry.env`` of every batch live."""
     batch = min(batch, episodes)
     sim = Simulator(batch, num_drones, scenario, noise=False, seed=seed, device=device,
                     episode_seconds=episode_seconds)
@@ -45,11 +49,18 @@ def evaluate_policy(
         for chunk in range(chunks):
             obs = sim.reset() if chunk else sim.obs
             timer = GoalTimer((batch, num_drones), sim.device)
+            if telemetry is not None:
+                telemetry.start(sim)
             for _ in range(sim.config.episode_steps):
-                obs, _ = sim.step(policy(obs))
+                actions = policy(obs)
+                obs, _ = sim.step(actions)
                 timer.update(sim.state.goal_distance, sim.state.time, radius)
+                if telemetry is not None:
+                    telemetry.step(sim, actions)
                 bar.advance(task)
             out = sim.outcomes()
+            if telemetry is not None:
+                telemetry.end(out)
             keep = min(batch, episodes - chunk * batch)
             parts["free"].append(out.collision_free[:keep].cpu())
             parts["success"].append(out.success[:keep].cpu())

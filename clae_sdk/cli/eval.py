@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from clae_sdk.eval import DEFAULT_BATCH, DEFAULT_SEED
+from clae_sdk.telemetry.options import TelemetryOptions, with_telemetry_options
 
 LABELS = {
     "collision_free_rate": "collision-free rate (episodes)",
@@ -21,6 +22,7 @@ LABELS = {
 }
 
 
+@with_telemetry_options
 def evaluate(
     policy: Annotated[str, typer.Option(help="Registered policy name or checkpoint dir.")] = "base",
     scenario: Annotated[str, typer.Option(help="Registered scenario.")] = "o_random",
@@ -29,6 +31,8 @@ def evaluate(
     batch: Annotated[int, typer.Option(min=1, help="Episodes simulated at once.")] = DEFAULT_BATCH,
     device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object on stdout.")] = False,
+    *,
+    telemetry: TelemetryOptions,
 ) -> None:
     """Collision-free rate, success rate, goal distance and time to goal of a policy."""
     from clae_sdk.cli.options import check_choice
@@ -36,12 +40,22 @@ def evaluate(
     from clae_sdk.eval import evaluate_policy
     from clae_sdk.plugins import get_registry
     from clae_sdk.policies.loading import load_policy_spec
+    from clae_sdk.telemetry.options import build_publisher
+    from clae_sdk.telemetry.sim_stream import SimTelemetry
 
     check_choice(scenario, get_registry().names("scenarios"), "--scenario")
     torch_device = resolve_device(device)
     module = load_policy_spec(policy, torch_device)
-    metrics = evaluate_policy(module, scenario, episodes, seed=seed, batch=batch,
-                              device=torch_device, progress=not as_json).as_dict()
+    publisher = build_publisher(telemetry, config={"command": "eval", "policy": policy,
+                                                   "scenario": scenario, "seed": seed})
+    try:
+        metrics = evaluate_policy(
+            module, scenario, episodes, seed=seed, batch=batch, device=torch_device,
+            progress=not as_json, telemetry=SimTelemetry(publisher) if publisher else None,
+        ).as_dict()
+    finally:
+        if publisher is not None:
+            publisher.close()
     if as_json:
         print(json.dumps({"policy": policy, "scenario": scenario, "seed": seed, **metrics}))
         return

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from clae_sdk.telemetry.options import TelemetryOptions, with_telemetry_options
+
 app = typer.Typer(help="Simulate episodes.", no_args_is_help=True)
 
 
@@ -16,6 +18,7 @@ def _group() -> None:
 
 
 @app.command()
+@with_telemetry_options
 def run(
     scenario: Annotated[str, typer.Option(help="Registered scenario name.")] = "o_random",
     policy: Annotated[str, typer.Option(
@@ -27,6 +30,9 @@ def run(
     seconds: Annotated[float, typer.Option(min=0.01, help="Episode length (s).")] = 15.0,
     drones: Annotated[int, typer.Option(min=1, help="Drones per world.")] = 8,
     noise: Annotated[bool, typer.Option(help="Training noise (off: deterministic).")] = False,
+    realtime: Annotated[bool, typer.Option(help="Pace the run at wall-clock speed.")] = False,
+    *,
+    telemetry: TelemetryOptions,
 ) -> None:
     """Run episodes and write episode_XXX.npz and episode_XXX.png (and .gif) to OUT."""
     import torch
@@ -37,11 +43,20 @@ def run(
     from clae_sdk.sim.core import Simulator
     from clae_sdk.sim.render import render_gif, render_png
     from clae_sdk.sim.rollout import env_record, rollout, save_record
+    from clae_sdk.telemetry.options import build_publisher
+    from clae_sdk.telemetry.sim_stream import SimTelemetry
 
     check_choice(scenario, get_registry().names("scenarios"), "--scenario")
     policy_fn = torch.no_grad()(load_policy_spec(policy, seed=seed))
     sim = Simulator(episodes, drones, scenario, noise=noise, seed=seed, episode_seconds=seconds)
-    record = rollout(sim, policy_fn)
+    publisher = build_publisher(telemetry, config={"command": "sim run", "scenario": scenario,
+                                                   "policy": policy, "seed": seed})
+    stream = SimTelemetry(publisher, realtime=realtime) if publisher else None
+    try:
+        record = rollout(sim, policy_fn, telemetry=stream)
+    finally:
+        if publisher is not None:
+            publisher.close()
     for k in range(episodes):
         one = env_record(record, k)
         stem = out / f"episode_{k:03d}"

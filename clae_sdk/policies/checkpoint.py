@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 
+from clae_sdk.artifact_files import checked_state, read_artifact
 from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.errors import ClaeError
 from clae_sdk.policies.attention import AttentionNavPolicy, AttentionPolicyConfig
@@ -46,33 +46,15 @@ def save_policy(model: AttentionNavPolicy, path: str | Path,
 def load_policy(path: str | Path, device: str | torch.device = "cpu") -> AttentionNavPolicy:
     """Load a checkpoint directory, checking architecture, shapes and the weights hash."""
     path = Path(path)
+    config, tensors = read_artifact(path, CONFIG_FILE, WEIGHTS_FILE, "a policy checkpoint")
     cfg_path, weights_path = path / CONFIG_FILE, path / WEIGHTS_FILE
-    for needed in (cfg_path, weights_path):
-        if not needed.is_file():
-            raise ClaeError(f"{needed}: file not found (a policy checkpoint holds "
-                            f"{CONFIG_FILE} and {WEIGHTS_FILE})")
-    try:
-        config = json.loads(cfg_path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ClaeError(f"{cfg_path}: not valid JSON ({exc})") from exc
     if config.get("architecture") != ARCHITECTURE:
         raise ClaeError(f"{cfg_path}: field 'architecture' is {config.get('architecture')!r}; "
                         f"accepted: {ARCHITECTURE!r}")
     model = AttentionNavPolicy(AttentionPolicyConfig(hidden=int(config.get("hidden", 10)),
                                                      action_dim=int(config.get("action_dim", 4))))
-    try:
-        tensors = load_file(str(weights_path))
-    except (SafetensorError, OSError) as exc:
-        raise ClaeError(f"{weights_path}: not a readable safetensors file ({exc})") from exc
-    expected = model.state_dict()
-    for name, value in expected.items():
-        if name not in tensors:
-            raise ClaeError(f"{weights_path}: missing tensor {name!r}")
-        if tensors[name].shape != value.shape:
-            raise ClaeError(f"{weights_path}: tensor {name!r} has shape "
-                            f"{tuple(tensors[name].shape)}, {cfg_path} (hidden="
-                            f"{model.cfg.hidden}) needs {tuple(value.shape)}")
-    model.load_state_dict({k: tensors[k] for k in expected})
+    note = f"{cfg_path} (hidden={model.cfg.hidden})"
+    model.load_state_dict(checked_state(tensors, model.state_dict(), weights_path, note))
     if "sha256" in config and weights_hash(model) != config["sha256"]:
         raise ClaeError(f"{weights_path}: weights do not match the sha256 in {cfg_path} "
                         "(corrupt or edited file)")

@@ -69,7 +69,7 @@ class ExpertPilot:
         w = ((c.obstacle_influence - d0) / (c.obstacle_influence - c.obstacle_stop)).clamp(0, 1)
         toward = (v_des * n).sum(-1, keepdim=True).clamp_max(0.0)
         tangent = torch.stack([-n[..., 1], n[..., 0], torch.zeros_like(n[..., 0])], -1)
-        side = torch.sign((v_des * tangent).sum(-1, keepdim=True) + 1e-3)
+        side = torch.tanh(4.0 * (v_des * tangent).sum(-1, keepdim=True) + 0.05)
         v_des = v_des - w * toward * n - w * side * tangent * toward
         # barrier: the approach speed may not exceed gain * (distance - stop distance)
         v_n = (v_des * n).sum(-1, keepdim=True)

@@ -11,6 +11,7 @@ outcomes ``success``, ``goal_distance`` [E, N], ``collision_free`` [E]; ``dt`` (
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,8 +27,11 @@ _PER_STEP = ("positions", "velocities", "actions", "drone_collisions", "obstacle
 
 
 @torch.no_grad()
-def rollout(sim: Simulator, policy: PolicyFn, steps: int | None = None) -> Record:
-    """Step ``sim`` from its current observations for ``steps`` (default: one episode)."""
+def rollout(sim: Simulator, policy: PolicyFn, steps: int | None = None,
+            telemetry: Any = None) -> Record:
+    """Step ``sim`` from its current observations for ``steps`` (default: one episode).
+
+    ``telemetry`` (a :class:`~clae_sdk.telemetry.sim_stream.SimTelemetry`) streams it live."""
     steps = sim.config.episode_steps if steps is None else steps
     keep: dict[str, list[torch.Tensor]] = {k: [] for k in _PER_STEP}
 
@@ -38,9 +42,13 @@ def rollout(sim: Simulator, policy: PolicyFn, steps: int | None = None) -> Recor
 
     obs = sim.obs
     snapshot()
+    if telemetry is not None:
+        telemetry.start(sim)
     for _ in range(steps):
         actions = policy(obs)
         obs, _ = sim.step(actions)
+        if telemetry is not None:
+            telemetry.step(sim, actions)
         s = sim.state
         snapshot()
         keep["actions"].append(actions.cpu().float().clone())
@@ -64,6 +72,8 @@ def rollout(sim: Simulator, policy: PolicyFn, steps: int | None = None) -> Recor
         record["cameras"] = world.cameras.cpu().numpy()
     if world.groups is not None:
         record["groups"] = world.groups.cpu().numpy()
+    if telemetry is not None:
+        telemetry.end(out)
     return record
 
 

@@ -4,20 +4,15 @@ from __future__ import annotations
 
 import torch
 
+from clae_scenarios.grid import GridScenario
 from clae_sdk.sim import layout
-from clae_sdk.sim.scenario import Scenario
 from clae_sdk.sim.world import World
 
 
-class ORandom(Scenario):
+class ORandom(GridScenario):
     """``int(64 * density)`` cylinders; each drone gets its own free start and goal cell."""
 
     name = "o_random"
-
-    def __init__(self, density: float = 0.2, obstacle_size: float = layout.OBSTACLE_SIZE):
-        self.num_obstacles = layout.obstacle_count(density)
-        self.density = density
-        self.obstacle_radius = obstacle_size / 2
 
     def sample(self, generator: torch.Generator, num_envs: int, num_drones: int,
                device: torch.device | str = "cpu") -> World:

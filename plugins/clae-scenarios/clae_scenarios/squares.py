@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import torch
 
+from clae_scenarios.grid import GridScenario
 from clae_sdk.sim import layout
-from clae_sdk.sim.scenario import Scenario, ScenarioError
+from clae_sdk.sim.scenario import ScenarioError
 from clae_sdk.sim.world import World
 
 GROUP_SIZE = 4
@@ -28,15 +29,10 @@ def num_groups(num_drones: int) -> int:
     return num_drones // GROUP_SIZE
 
 
-class _SquareGoals(Scenario):
+class _SquareGoals(GridScenario):
     """Shared part: obstacle layout, square goal layouts, and the formation groups."""
 
     square_starts: bool
-
-    def __init__(self, density: float = 0.2, obstacle_size: float = layout.OBSTACLE_SIZE):
-        self.num_obstacles = layout.obstacle_count(density)
-        self.density = density
-        self.obstacle_radius = obstacle_size / 2
 
     def sample(self, generator: torch.Generator, num_envs: int, num_drones: int,
                device: torch.device | str = "cpu") -> World:
