@@ -61,6 +61,8 @@ def test_inline_plugin_shows_up_and_its_command_runs(inline_plugin, capsys):
     assert "clae_register_commands" in listed["good-test"]["hooks"]
     assert main(["hello-test", "--name", "cf3"]) == 0
     assert "hello cf3 from a test plugin" in capsys.readouterr().out
+    assert main(["--help"]) == 0
+    assert "hello-test" in capsys.readouterr().out
 
 
 def test_broken_and_malformed_plugins_give_one_line_each(inline_plugin):

@@ -21,10 +21,14 @@ OBS_DIM = SELF_DIM + NEIGHBOR_DIM + OBSTACLE_DIM
 
 @dataclass
 class AttentionPolicyConfig:
-    """Width ``hidden`` (H) of every encoder; the fused activation has ``3 * hidden`` values."""
+    """Width ``hidden`` (H) of every encoder; the fused activation has ``3 * hidden`` values.
+
+    ``feed_forward`` is the width of the tanh layer between the fused activation and the
+    thrust head."""
 
     hidden: int = 10
     action_dim: int = 4
+    feed_forward: int = 64
 
 
 def _encoder(d_in: int, hidden: int) -> nn.Sequential:
@@ -65,8 +69,8 @@ class AttentionNavPolicy(nn.Module):
         self.obstacle_encoder = _encoder(OBSTACLE_DIM, h)
         self.attention = TokenAttention(h)
         self.fused = nn.Identity()
-        self.feed_forward = nn.Sequential(nn.Linear(3 * h, 2 * h), nn.Tanh())
-        self.head = nn.Linear(2 * h, cfg.action_dim)
+        self.feed_forward = nn.Sequential(nn.Linear(3 * h, cfg.feed_forward), nn.Tanh())
+        self.head = nn.Linear(cfg.feed_forward, cfg.action_dim)
 
     @torch.no_grad()
     def set_normalization(self, obs: torch.Tensor) -> None:

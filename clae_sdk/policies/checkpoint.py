@@ -37,6 +37,7 @@ def save_policy(model: AttentionNavPolicy, path: str | Path,
     tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     atomic_write(path / WEIGHTS_FILE, lambda tmp: save_file(tensors, str(tmp)))
     config = {"architecture": ARCHITECTURE, "hidden": model.cfg.hidden,
+              "feed_forward": model.cfg.feed_forward,
               "action_dim": model.cfg.action_dim, "obs_dim": 40,
               "intervention_point": "fused", "sha256": weights_hash(model), **(extra or {})}
     atomic_write_text(path / CONFIG_FILE, json.dumps(config, indent=2) + "\n")
@@ -51,9 +52,10 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Attenti
     if config.get("architecture") != ARCHITECTURE:
         raise ClaeError(f"{cfg_path}: field 'architecture' is {config.get('architecture')!r}; "
                         f"accepted: {ARCHITECTURE!r}")
-    model = AttentionNavPolicy(AttentionPolicyConfig(hidden=int(config.get("hidden", 10)),
-                                                     action_dim=int(config.get("action_dim", 4))))
-    note = f"{cfg_path} (hidden={model.cfg.hidden})"
+    model = AttentionNavPolicy(AttentionPolicyConfig(
+        hidden=int(config.get("hidden", 10)), action_dim=int(config.get("action_dim", 4)),
+        feed_forward=int(config.get("feed_forward", 64))))
+    note = f"{cfg_path} (hidden={model.cfg.hidden}, feed_forward={model.cfg.feed_forward})"
     model.load_state_dict(checked_state(tensors, model.state_dict(), weights_path, note))
     if "sha256" in config and weights_hash(model) != config["sha256"]:
         raise ClaeError(f"{weights_path}: weights do not match the sha256 in {cfg_path} "

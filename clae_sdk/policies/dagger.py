@@ -47,6 +47,7 @@ class BaseTrainConfig:
     near_obstacle: float = 0.35  # m of SDF clearance under which samples weigh more
     near_weight: float = 10.0
     hidden: int = 10
+    feed_forward: int = 64
     scenarios: tuple[str, ...] = ("o_random", "square_to_square")
     eval_episodes: int = 64
     eval_seconds: float = 15.0
@@ -118,7 +119,9 @@ def train_base_policy(run_dir: str | Path, cfg: BaseTrainConfig, resume: bool = 
     run = Path(run_dir)
     state_path = run / "checkpoint" / "train_state.pt"
     torch.manual_seed(cfg.seed)
-    student = AttentionNavPolicy(AttentionPolicyConfig(hidden=cfg.hidden)).to(cfg.device)
+    student = AttentionNavPolicy(AttentionPolicyConfig(hidden=cfg.hidden,
+                                                       feed_forward=cfg.feed_forward))
+    student = student.to(cfg.device)
     opt = torch.optim.Adam(student.parameters(), lr=cfg.lr)
     history: list[dict[str, float]] = []
     start = 0
