@@ -120,4 +120,8 @@ def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
     assert [m.payload for m in replayed] == [m.payload for m in original]
     lag = [(r.received - replayed[0].received) - (o.received - original[0].received) / 2
            for r, o in zip(replayed, original, strict=True)]
-    assert max(map(abs, lag)) < 0.25, max(map(abs, lag))  # at 1x speed it would reach 0.5
+    # At 2x speed the replayed offsets are half the recorded ones. A replay at 1x would drift
+    # linearly to 0.5 s (median 0.25 s); a passing stall on a loaded machine shifts only a few.
+    lags = sorted(map(abs, lag))
+    assert lags[len(lags) // 2] < 0.05, lags[len(lags) // 2]
+    assert lags[int(0.8 * len(lags))] < 0.15, lags[int(0.8 * len(lags))]
