@@ -3,9 +3,10 @@
 The base policy is trained to imitate it (``clae base train``), so the expert sees
 exactly what the network sees: ``p - g``, ``v``, ``R``, body ``omega``, ``z``, the two
 nearest neighbors' relative state and the 3 x 3 obstacle SDF. It is a velocity field
-(saturated goal attraction, obstacle repulsion plus circulation from the SDF gradient,
-neighbor repulsion, floor guard) tracked by a cascaded controller (velocity ->
-thrust direction -> body rates -> motor thrusts through the exact motor mixer).
+(saturated goal attraction, a neighbor barrier with a sideways nudge, then circulation
+and a barrier from the SDF gradient, applied last so nothing pushes a robot into a
+cylinder, and a floor guard) tracked by a cascaded controller (velocity -> thrust
+direction -> body rates -> motor thrusts through the exact motor mixer).
 """
 
 from __future__ import annotations
@@ -61,6 +62,17 @@ class ExpertPilot:
         dist = rel.norm(dim=-1, keepdim=True)
         v_des = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
 
+        for k in range(2):  # neighbors: the same barrier, plus a sideways nudge
+            dp = obs[..., 19 + 6 * k: 22 + 6 * k]
+            r = dp.norm(dim=-1, keepdim=True)
+            away = -_normalize(dp)
+            v_a = (v_des * away).sum(-1, keepdim=True)
+            v_a_min = -c.neighbor_push * (r - c.neighbor_stop)
+            v_des = v_des + (v_a_min - v_a).clamp_min(0.0) * away
+            wn = ((c.neighbor_influence - r) / c.neighbor_influence).clamp(0, 1)
+            lateral = torch.stack([-away[..., 1], away[..., 0], torch.zeros_like(r[..., 0])], -1)
+            v_des = v_des + 0.5 * wn * lateral
+
         sdf = obs[..., 31:40]
         d0 = sdf[..., 4:5]
         grad = torch.stack([sdf[..., 7] - sdf[..., 1], sdf[..., 5] - sdf[..., 3]], -1) / 0.2
@@ -75,17 +87,6 @@ class ExpertPilot:
         v_n = (v_des * n).sum(-1, keepdim=True)
         v_n_min = -c.obstacle_push * (d0 - c.obstacle_stop)
         v_des = v_des + (v_n_min - v_n).clamp_min(0.0) * n
-        for k in range(2):  # neighbors: the same barrier, plus a sideways nudge
-            dp = obs[..., 19 + 6 * k: 22 + 6 * k]
-            r = dp.norm(dim=-1, keepdim=True)
-            away = -_normalize(dp)
-            v_a = (v_des * away).sum(-1, keepdim=True)
-            v_a_min = -c.neighbor_push * (r - c.neighbor_stop)
-            v_des = v_des + (v_a_min - v_a).clamp_min(0.0) * away
-            wn = ((c.neighbor_influence - r) / c.neighbor_influence).clamp(0, 1)
-            lateral = torch.stack([-away[..., 1], away[..., 0], torch.zeros_like(r[..., 0])], -1)
-            v_des = v_des + 0.5 * wn * lateral
-
         z = obs[..., 18:19]
         lift = ((c.min_height - z) / c.min_height).clamp(0, 1)
         v_des = v_des + torch.cat([torch.zeros_like(v_des[..., :2]), lift], -1)
