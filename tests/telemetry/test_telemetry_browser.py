@@ -115,7 +115,7 @@ def test_page_shows_at_least_20_fps_measured_in_real_time(chromium, live_page, t
                           server.url], check=True, capture_output=True, text=True, timeout=60)
     fields = dict(re.findall(r'id="(fps|frames|robots|polls)">([^<]*)<', dom.stdout))
     assert int(fields["robots"]) == len(XY) and int(fields["polls"]) > 0, fields
-    assert float(fields["fps"]) > 0, fields
+    assert int(fields["frames"]) > 0, fields  # drawing runs (fps needs real time: below)
 
     # Real time: read the fps the page measured (requestAnimationFrame over 0.5 s windows)
     # from its DOM through the DevTools protocol, after >= 1.5 s of drawing.

@@ -118,10 +118,17 @@ def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
     sub.close()
     assert [m.key for m in replayed] == [m.key for m in original]
     assert [m.payload for m in replayed] == [m.payload for m in original]
-    lag = [(r.received - replayed[0].received) - (o.received - original[0].received) / 2
-           for r, o in zip(replayed, original, strict=True)]
-    # At 2x speed the replayed offsets are half the recorded ones. A replay at 1x would drift
-    # linearly to 0.5 s (median 0.25 s); a passing stall on a loaded machine shifts only a few.
-    lags = sorted(map(abs, lag))
-    assert lags[len(lags) // 2] < 0.05, lags[len(lags) // 2]
-    assert lags[int(0.8 * len(lags))] < 0.15, lags[int(0.8 * len(lags))]
+    # At 2x speed every gap between consecutive messages is half the recorded one (1.0 at
+    # 1x). Judge by the median ratio over robot 0's 100 steps: a passing stall on a loaded
+    # machine stretches a gap or two, not the median.
+    def gaps(messages):
+        times = [m.received for m in messages if m.key.endswith("cf0/state")]
+        return [b - a for a, b in zip(times, times[1:], strict=False)]
+
+    ratios = sorted(r / o for r, o in zip(gaps(replayed), gaps(original), strict=True)
+                    if o > 0.005)
+    assert len(ratios) > 80
+    assert 0.4 < ratios[len(ratios) // 2] < 0.6, ratios[len(ratios) // 2]
+    total_replayed = replayed[-1].received - replayed[0].received
+    total_original = original[-1].received - original[0].received
+    assert total_replayed < 0.8 * total_original  # a 1x replay would take as long
