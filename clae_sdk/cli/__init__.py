@@ -11,6 +11,8 @@ from clae_sdk.cli import eval as eval_cmd
 from clae_sdk.cli import plugins as plugins_cmd
 from clae_sdk.cli import probe as probe_cmd
 from clae_sdk.cli import sae as sae_cmd
+from clae_sdk.cli import sim as sim_cmd
+from clae_sdk.cli import telemetry as telemetry_cmd
 from clae_sdk.errors import ClaeError
 
 
@@ -20,13 +22,8 @@ def _add_builtin_commands(app: typer.Typer) -> None:
     app.command("probe")(probe_cmd.probe)
     app.add_typer(base_cmd.app, name="base")
     app.command("eval")(eval_cmd.evaluate)
-    from clae_sdk.cli import telemetry as telemetry_cmd
-    app.add_typer(telemetry_cmd.app, name="telemetry")
-    try:
-        from clae_sdk.cli import sim as sim_cmd
-    except ImportError:  # the simulator is optional while it is being built
-        return
     app.add_typer(sim_cmd.app, name="sim")
+    app.add_typer(telemetry_cmd.app, name="telemetry")
 
 
 def make_app() -> typer.Typer:

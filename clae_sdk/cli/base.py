@@ -27,8 +27,8 @@ def train(
     epochs: Annotated[int, typer.Option(min=1)] = _DEFAULTS.epochs,
     eval_episodes: Annotated[int, typer.Option(min=1)] = _DEFAULTS.eval_episodes,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run in OUT.")] = False,
-    ship: Annotated[bool, typer.Option(help="Also install the result as the shipped 'base'.")]
-    = False,
+    ship: Annotated[bool, typer.Option(
+        help="Also install the result as the shipped 'base'.")] = False,
     device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
 ) -> None:
     """Train the attention base policy by DAgger; writes OUT/policy and training curves."""

@@ -59,6 +59,17 @@ def _subscriber(run: str, config: Path | None, connect: list[str] | None,
         sub.close()
 
 
+@contextmanager
+def _live_snapshot(run: str, zenoh_config: Path | None, connect: list[str] | None,
+                   listen: list[str] | None, scouting: bool):
+    """A subscriber feeding a :class:`SwarmSnapshot`, primed with the retained world/config."""
+    snapshot = SwarmSnapshot()
+    with _subscriber(run, zenoh_config, connect, listen, scouting) as sub:
+        sub.on_message(snapshot.update)
+        sub.fetch_retained()
+        yield snapshot, sub
+
+
 def _wait(duration: float | None, tick: float = 0.1, on_tick=None) -> None:
     """Sleep until ``duration`` passed, SIGTERM or Ctrl-C, calling ``on_tick()`` as it goes."""
     stop = []
@@ -107,10 +118,7 @@ def watch(
     scouting: ScoutingOption = True,
 ) -> None:
     """Show a live table of every robot: position, speed, goal distance, edit, collisions."""
-    snapshot = SwarmSnapshot()
-    with _subscriber(run, zenoh_config, connect, listen, scouting) as sub:
-        sub.on_message(snapshot.update)
-        sub.fetch_retained()
+    with _live_snapshot(run, zenoh_config, connect, listen, scouting) as (snapshot, sub):
         if as_json:
             _wait(duration)
         else:
@@ -209,10 +217,7 @@ def serve(
     """Serve a live top-down view of the swarm to a browser."""
     from clae_sdk.telemetry.server import TelemetryServer
 
-    snapshot = SwarmSnapshot()
-    with _subscriber(run, zenoh_config, connect, listen, scouting) as sub:
-        sub.on_message(snapshot.update)
-        sub.fetch_retained()
+    with _live_snapshot(run, zenoh_config, connect, listen, scouting) as (snapshot, sub):
 
         def extra() -> dict[str, int]:
             return {"invalid": sub.stats.invalid}
