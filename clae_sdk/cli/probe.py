@@ -16,14 +16,23 @@ from clae_sdk.sae import load_sae
 
 
 def metric_values(data: ActivationDataset, name: str) -> torch.Tensor:
-    """A registered probe metric computed on the dataset's columns, or a column itself."""
+    """A registered probe metric computed on the dataset's columns, or a column itself.
+
+    A registered metric is used when the dataset has every column it reads; otherwise a
+    dataset column of that name is used as it is."""
     from clae_sdk.plugins import get_registry
 
     registry = get_registry()
-    if name in registry.names("probe_metrics"):
-        return registry.get("probe_metrics", name).compute(data.columns).float()
+    metric = registry.get("probe_metrics", name) if name in registry.names("probe_metrics") \
+        else None
+    missing = [c for c in getattr(metric, "columns", ()) if c not in data.columns]
+    if metric is not None and not missing:
+        return metric.compute(data.columns).float()
     if name in data.columns:
         return data.columns[name].float().reshape(-1)
+    if metric is not None:
+        raise ClaeError(f"--metric {name!r} reads columns {', '.join(missing)}, which the "
+                        f"dataset lacks; it has: {', '.join(sorted(data.columns))}")
     accepted = sorted(set(registry.names("probe_metrics")) | set(data.columns))
     raise ClaeError(f"--metric {name!r}: not a probe metric or dataset column; "
                     f"accepted: {', '.join(accepted)}")

@@ -3,10 +3,12 @@
 Iteration ``i`` flies ``envs`` noisy episodes in which each robot, at each step, executes
 the expert's action with probability ``beta_i = beta_decay ** i`` and the student's
 otherwise; every ``keep_every``-th step is labelled with the expert's action and appended
-to the dataset (one shard per iteration, on disk). The student (the attention network)
-is then fitted to the whole dataset by mean squared error, evaluated deterministically,
-and checkpointed. ``resume`` continues from the last finished iteration to the same
-result as an uninterrupted run (every iteration reseeds from ``seed`` and ``i``).
+to the dataset (one shard per iteration, on disk), for the robots that have not crashed
+(a robot after a collision or floor contact flies states the policy should never reach).
+The student (the attention network) is then fitted to the whole dataset by mean squared
+error, evaluated deterministically, and checkpointed. ``resume`` continues from the last
+finished iteration to the same result as an uninterrupted run (every iteration reseeds
+from ``seed`` and ``i``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from clae_sdk.progress import progress_bar
 from clae_sdk.sim.core import Simulator
 
 SDF_CENTER = 35  # observation index of the SDF at the robot's own position
+NEIGHBOR = slice(19, 22)  # observation indices of the nearest neighbor's relative position
 
 
 @dataclass
@@ -45,6 +48,7 @@ class BaseTrainConfig:
     lr: float = 3e-3
     lr_final: float = 3e-4
     near_obstacle: float = 0.35  # m of SDF clearance under which samples weigh more
+    near_neighbor: float = 0.5  # m to the nearest neighbor under which samples weigh more
     near_weight: float = 10.0
     hidden: int = 10
     feed_forward: int = 64
@@ -76,9 +80,10 @@ def collect(student: AttentionNavPolicy, expert: ExpertPilot, cfg: BaseTrainConf
             action = torch.where(use_expert.unsqueeze(-1), label, student(obs))
         else:
             action = label
-        if step % cfg.keep_every == 0:
-            kept_obs.append(obs.reshape(-1, obs.shape[-1]).cpu())
-            kept_act.append(label.reshape(-1, label.shape[-1]).cpu())
+        if step % cfg.keep_every == 0:  # robots that crashed leave the data set
+            intact = ~sim.state.collided & (sim.state.ep_floor_contacts == 0)
+            kept_obs.append(obs[intact].cpu())
+            kept_act.append(label[intact].cpu())
         obs, _ = sim.step(action)
         if bar is not None:
             bar.advance(task)
@@ -98,7 +103,8 @@ def fit(student: AttentionNavPolicy, opt: torch.optim.Optimizer, data: dict[str,
         loss_sum, batches = torch.zeros((), device=cfg.device), 0
         for start in range(0, len(obs), cfg.batch_size):
             idx = order[start:start + cfg.batch_size]
-            near = obs[idx, SDF_CENTER] < cfg.near_obstacle
+            near = ((obs[idx, SDF_CENTER] < cfg.near_obstacle)
+                    | (obs[idx, NEIGHBOR].norm(dim=-1) < cfg.near_neighbor))
             weight = 1.0 + (cfg.near_weight - 1.0) * near.float()
             loss = ((student(obs[idx]) - act[idx]).pow(2).mean(-1) * weight).mean()
             opt.zero_grad(set_to_none=True)

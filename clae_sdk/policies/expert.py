@@ -3,9 +3,10 @@
 The base policy is trained to imitate it (``clae base train``), so the expert sees
 exactly what the network sees: ``p - g``, ``v``, ``R``, body ``omega``, ``z``, the two
 nearest neighbors' relative state and the 3 x 3 obstacle SDF. It is a velocity field
-(saturated goal attraction, a neighbor barrier with a sideways nudge, then circulation
-and a barrier from the SDF gradient, applied last so nothing pushes a robot into a
-cylinder, and a floor guard) tracked by a cascaded controller (velocity -> thrust
+(saturated goal attraction, a sideways nudge around close neighbors, circulation around
+cylinders from the SDF gradient, a speed limit near cylinders, then the neighbor barrier
+and last the cylinder barrier, so nothing pushes a robot into a cylinder, and a floor
+guard) tracked by a cascaded controller (velocity -> thrust
 direction -> body rates -> motor thrusts through the exact motor mixer).
 """
 
@@ -25,10 +26,11 @@ class ExpertConfig:
     goal_gain: float = 1.2
     max_speed: float = 1.0
     obstacle_influence: float = 0.45  # m from the cylinder surface where avoidance starts
-    obstacle_stop: float = 0.12  # m from the surface where no approach is allowed
+    obstacle_stop: float = 0.17  # m from the surface where no approach is allowed
     obstacle_push: float = 1.0  # 1/s: allowed approach speed per metre of clearance
+    near_speed: float = 0.5  # m/s: speed limit at the stop distance (max_speed outside)
     neighbor_influence: float = 0.45  # m between centres where the sideways nudge starts
-    neighbor_stop: float = 0.25  # m between centres where no approach is allowed
+    neighbor_stop: float = 0.3  # m between centres where no approach is allowed
     neighbor_push: float = 1.0  # 1/s, as obstacle_push
     min_height: float = 0.5
     vel_gain: float = 4.0
@@ -62,13 +64,8 @@ class ExpertPilot:
         dist = rel.norm(dim=-1, keepdim=True)
         v_des = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
 
-        for k in range(2):  # neighbors: the same barrier, plus a sideways nudge
-            dp = obs[..., 19 + 6 * k: 22 + 6 * k]
-            r = dp.norm(dim=-1, keepdim=True)
-            away = -_normalize(dp)
-            v_a = (v_des * away).sum(-1, keepdim=True)
-            v_a_min = -c.neighbor_push * (r - c.neighbor_stop)
-            v_des = v_des + (v_a_min - v_a).clamp_min(0.0) * away
+        neighbors = [self._neighbor(obs, k) for k in range(2)]
+        for away, r in neighbors:  # a sideways nudge where neighbors come close
             wn = ((c.neighbor_influence - r) / c.neighbor_influence).clamp(0, 1)
             lateral = torch.stack([-away[..., 1], away[..., 0], torch.zeros_like(r[..., 0])], -1)
             v_des = v_des + 0.5 * wn * lateral
@@ -83,7 +80,14 @@ class ExpertPilot:
         tangent = torch.stack([-n[..., 1], n[..., 0], torch.zeros_like(n[..., 0])], -1)
         side = torch.tanh(4.0 * (v_des * tangent).sum(-1, keepdim=True) + 0.05)
         v_des = v_des - w * toward * n - w * side * tangent * toward
-        # barrier: the approach speed may not exceed gain * (distance - stop distance)
+        # near a cylinder, slow down so a gap or the next cylinder never comes as a surprise
+        cap = c.max_speed - (c.max_speed - c.near_speed) * w
+        v_des = v_des * (cap / v_des.norm(dim=-1, keepdim=True).clamp_min(cap))
+        for away, r in neighbors:  # barrier: approach speed <= push * (distance - stop)
+            v_a = (v_des * away).sum(-1, keepdim=True)
+            v_a_min = -c.neighbor_push * (r - c.neighbor_stop)
+            v_des = v_des + (v_a_min - v_a).clamp_min(0.0) * away
+        # the same barrier for the cylinder, last, so nothing pushes a robot into one
         v_n = (v_des * n).sum(-1, keepdim=True)
         v_n_min = -c.obstacle_push * (d0 - c.obstacle_stop)
         v_des = v_des + (v_n_min - v_n).clamp_min(0.0) * n
@@ -91,6 +95,12 @@ class ExpertPilot:
         lift = ((c.min_height - z) / c.min_height).clamp(0, 1)
         v_des = v_des + torch.cat([torch.zeros_like(v_des[..., :2]), lift], -1)
         return v_des
+
+    @staticmethod
+    def _neighbor(obs: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Unit vector away from neighbor ``k`` and its distance."""
+        dp = obs[..., 19 + 6 * k: 22 + 6 * k]
+        return -_normalize(dp), dp.norm(dim=-1, keepdim=True)
 
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
         c, p = self.cfg, self.params

@@ -1,0 +1,133 @@
+"""The velocity behavior: every robot tracks a CBF-filtered minimum-snap reference velocity."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import torch
+
+from clae_sdk.interfaces import Behavior
+from clae_velocity.cbf import CBFConfig
+from clae_velocity.minsnap import MinSnapTrajectory
+from clae_velocity.reference import ReferenceConfig, ReferencePlan, plan_world, reference_velocity
+from clae_velocity.tracking import VelocityTracking
+
+
+@dataclass(frozen=True)
+class VelocityConfig:
+    """Settings of the behavior: tracking weight, reference drawing, CBF filter, seed."""
+
+    w_track: float = 2.0
+    seed: int = 0
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    cbf: CBFConfig = field(default_factory=CBFConfig)
+
+
+@dataclass
+class VelocityContext:
+    """Per-episode task context, batch-first over envs: the reference ``plan`` [E, N] and
+    the settings to turn it into ``v*``. ``v*`` is computed once per simulator state and
+    cached (keyed on the state's underlying batch object and its tick)."""
+
+    plan: ReferencePlan
+    reference: ReferenceConfig
+    cbf: CBFConfig
+    _cache: tuple[Any, torch.Tensor, torch.Tensor] | None = field(
+        default=None, init=False, repr=False, compare=False)
+
+    def reference_velocity(self, state: Any) -> torch.Tensor:
+        """[E, N, 3] ``v* = CBF(v_ref(t) + k_p (p_ref(t) - p))`` for ``state``."""
+        key = getattr(state, "batch", state)
+        tick = getattr(state, "tick", None)
+        tick = state.time if tick is None else tick
+        if self._cache is not None and self._cache[0] is key and torch.equal(self._cache[1], tick):
+            return self._cache[2]
+        value = reference_velocity(self.plan, state, self.reference, self.cbf)
+        self._cache = (key, tick.clone(), value)
+        return value
+
+    def replace_envs(self, env_ids: torch.Tensor, fresh: ReferencePlan) -> VelocityContext:
+        """A context whose envs ``env_ids`` take the plan ``fresh`` (batch ``len(env_ids)``)."""
+        ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.plan.speed.device)
+
+        def put(old: torch.Tensor, new: torch.Tensor) -> torch.Tensor:
+            return old.index_copy(0, ids, new.to(old.device, old.dtype))
+
+        old, traj = self.plan, self.plan.trajectory
+        trajectory = MinSnapTrajectory(put(traj.coeffs, fresh.trajectory.coeffs),
+                                       put(traj.knot_times, fresh.trajectory.knot_times),
+                                       put(traj.end, fresh.trajectory.end))
+        merged = ReferencePlan(trajectory, put(old.waypoints, fresh.waypoints),
+                               put(old.speed, fresh.speed))
+        return VelocityContext(merged, self.reference, self.cbf)
+
+
+class VelocityBehavior(Behavior):
+    """Track ``v*``: task reward ``-w_track |v - v*|_1``; head ``[v - v*, p, g]`` [E, N, 9]."""
+
+    name = "velocity"
+    scenario = "o_random"
+    head_dim = 9
+    probe_metrics = ("velocity_x", "velocity_y", "velocity_z", "speed")
+
+    def __init__(self, config: VelocityConfig | None = None):
+        self.config = config or VelocityConfig()
+        self.tracking = VelocityTracking()
+        self.generator = torch.Generator().manual_seed(self.config.seed)
+
+    def seed(self, seed: int) -> None:
+        """Restart the reference draws: the same seed and resets give the same references."""
+        self.generator.manual_seed(seed)
+
+    def reset(self, state: Any, world: Any, generator: torch.Generator | None = None
+              ) -> VelocityContext:
+        """References of every env from ``world`` (starts, goals, cylinders)."""
+        reference = plan_world(world, self.config.reference, generator or self.generator)
+        return VelocityContext(reference, self.config.reference, self.config.cbf)
+
+    def reset_envs(self, state: Any, world: Any, context: VelocityContext,
+                   env_ids: Sequence[int] | torch.Tensor,
+                   generator: torch.Generator | None = None) -> VelocityContext:
+        """New references for the envs ``env_ids`` of the (full) ``world``; others kept."""
+        ids = torch.as_tensor(env_ids, dtype=torch.long, device=world.starts.device)
+        sub = plan_world(_subworld(world, ids), self.config.reference,
+                         generator or self.generator)
+        return context.replace_envs(ids, sub)
+
+    def reference_velocity(self, state: Any, context: VelocityContext) -> torch.Tensor:
+        """[E, N, 3] ``v*`` (cached per simulator tick)."""
+        return context.reference_velocity(state)
+
+    def head(self, state: Any, context: VelocityContext) -> torch.Tensor:
+        """[E, N, 9] ``[v - v*, p, g]``."""
+        v_star = context.reference_velocity(state)
+        return torch.cat([state.vel - v_star, state.pos, state.goals], -1)
+
+    def task_reward(self, state: Any, context: VelocityContext
+                    ) -> list[tuple[float, torch.Tensor]]:
+        """``[(w_track, -|v - v*|_1)]``."""
+        return [(self.config.w_track, self.tracking.compute(state, context))]
+
+    def record_columns(self, state: Any, context: VelocityContext) -> dict[str, torch.Tensor]:
+        """The per-step columns :meth:`metrics` and the probe metrics read."""
+        return {"velocity": state.vel, "reference_velocity": context.reference_velocity(state)}
+
+    def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """Mean velocity error (m/s) over every recorded step and robot: ``velocity_error``
+        is the mean of ``|v - v*|_2``, ``velocity_error_{x,y,z}`` the mean per-axis ``|.|``."""
+        v = torch.as_tensor(record["velocity"]).double()
+        ref = torch.as_tensor(record["reference_velocity"]).double()
+        err = (v - ref).reshape(-1, 3)
+        out = {"velocity_error": float(err.norm(dim=-1).mean())}
+        for k, axis in enumerate("xyz"):
+            out[f"velocity_error_{axis}"] = float(err[:, k].abs().mean())
+        return out
+
+
+def _subworld(world: Any, ids: torch.Tensor) -> Any:
+    """The envs ``ids`` of a world (the fields :func:`plan_world` reads)."""
+    return replace(world, starts=world.starts[ids], goals=world.goals[ids],
+                   obstacles=world.obstacles[ids],
+                   cameras=None if world.cameras is None else world.cameras[ids])
