@@ -1,0 +1,69 @@
+"""The steering policy network: separate actor and critic MLPs and an action head."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch
+from torch import nn
+
+from clae_sdk.steering.heads import BoxDistribution, make_head
+
+
+def layer_init(layer: nn.Linear, std: float = math.sqrt(2), bias: float = 0.0) -> nn.Linear:
+    """Orthogonal weights with gain ``std``, constant bias (CleanRL)."""
+    nn.init.orthogonal_(layer.weight, std)
+    nn.init.constant_(layer.bias, bias)
+    return layer
+
+
+class ActorCritic(nn.Module):
+    """Separate 64-64 tanh MLPs for the value and for the actor's features, and a head."""
+
+    def __init__(self, obs_dim: int, action_low: torch.Tensor, action_high: torch.Tensor,
+                 head: str = "beta", hidden: int = 64):
+        super().__init__()
+        self.obs_dim, self.head_name, self.hidden = int(obs_dim), head, int(hidden)
+        self.critic = nn.Sequential(
+            layer_init(nn.Linear(obs_dim, hidden)), nn.Tanh(),
+            layer_init(nn.Linear(hidden, hidden)), nn.Tanh(),
+            layer_init(nn.Linear(hidden, 1), std=1.0))
+        self.actor = nn.Sequential(
+            layer_init(nn.Linear(obs_dim, hidden)), nn.Tanh(),
+            layer_init(nn.Linear(hidden, hidden)), nn.Tanh())
+        low = torch.as_tensor(action_low, dtype=torch.float32).detach().cpu().flatten()
+        high = torch.as_tensor(action_high, dtype=torch.float32).detach().cpu().flatten()
+        self.head = make_head(head, hidden, low, high, action_dim=low.numel())
+
+    @property
+    def action_dim(self) -> int:
+        return self.head.action_dim
+
+    def get_value(self, obs: torch.Tensor) -> torch.Tensor:
+        """``V(obs)``, shape ``[A]``."""
+        return self.critic(obs).squeeze(-1)
+
+    def distribution(self, obs: torch.Tensor) -> BoxDistribution:
+        """The action distribution at ``obs``."""
+        return self.head(self.actor(obs))
+
+    def get_action_and_value(self, obs: torch.Tensor, u: torch.Tensor | None = None
+                             ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(u, log_prob(u), entropy, value)``; samples ``u`` when not given."""
+        dist = self.distribution(obs)
+        if u is None:
+            u = dist.sample()
+        return u, dist.log_prob(u), dist.entropy(), self.get_value(obs)
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
+        """Env actions in the box: the head's deterministic action, or a sample."""
+        dist = self.distribution(obs)
+        return dist.to_action(dist.deterministic() if deterministic else dist.sample())
+
+    def config(self) -> dict[str, Any]:
+        """The constructor arguments, JSON-serialisable."""
+        return {"obs_dim": self.obs_dim, "action_dim": self.action_dim, "head": self.head_name,
+                "hidden": self.hidden, "action_low": self.head.low.tolist(),
+                "action_high": self.head.high.tolist()}

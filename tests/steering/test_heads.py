@@ -1,0 +1,127 @@
+import math
+
+import pytest
+import torch
+from torch.distributions import Beta, Normal, TransformedDistribution
+from torch.distributions.transforms import TanhTransform
+
+from clae_sdk.errors import UnknownNameError
+from clae_sdk.steering.heads import (
+    BETA_EPS,
+    HEADS,
+    BetaDistribution,
+    make_head,
+    tanh_log_det_jacobian,
+)
+
+LOW, HIGH = torch.tensor([0.5, -0.1]), torch.tensor([10.0, 0.1])
+
+
+def _all_finite(*tensors):
+    return all(bool(torch.isfinite(t).all()) for t in tensors)
+
+
+def _grads_finite(module):
+    return all(p.grad is None or bool(torch.isfinite(p.grad).all()) for p in module.parameters())
+
+
+def _extreme_features(n=6, width=8):
+    g = torch.Generator().manual_seed(0)
+    scales = torch.tensor([1e-3, 1.0, 1e2, 1e4, -1e4, 1e6]).repeat_interleave(n // 6)
+    return torch.randn(n, width, generator=g) * scales.unsqueeze(1)
+
+
+@pytest.mark.parametrize("name", sorted(HEADS))
+def test_every_head_has_one_interface_and_stays_in_the_box(name):
+    torch.manual_seed(0)
+    head = make_head(name, 8, LOW, HIGH)
+    for features in (torch.randn(256, 8), _extreme_features(1200)):
+        dist = head(features)
+        u = dist.sample()
+        assert u.shape == (len(features), 2)
+        for value in (u, dist.deterministic()):
+            action = dist.to_action(value)
+            assert bool(((action >= LOW) & (action <= HIGH)).all())
+        assert dist.log_prob(u).shape == dist.entropy().shape == (len(features),)
+        assert _all_finite(dist.log_prob(u), dist.entropy())
+
+
+def test_beta_starts_broad_at_alpha_beta_169():
+    dist = make_head("beta", 8, LOW, HIGH)(torch.randn(32, 8))
+    assert torch.allclose(dist.alpha, torch.full_like(dist.alpha, 1 + math.log(2)), atol=0.02)
+    assert torch.allclose(dist.beta, torch.full_like(dist.beta, 1 + math.log(2)), atol=0.02)
+
+
+def test_beta_log_prob_and_gradients_finite_at_the_bounds_and_extreme_logits():
+    torch.manual_seed(0)
+    head = make_head("beta", 8, LOW, HIGH)
+    dist = head(_extreme_features(600))
+    n = dist.alpha.shape[0]
+    edge = torch.tensor([0.0, 1.0, 1e-12, 1 - 1e-9, BETA_EPS, 1 - BETA_EPS, 0.5])
+    u = edge[torch.arange(n * 2) % len(edge)].reshape(n, 2)
+    logp = dist.log_prob(u)
+    assert logp.dtype == torch.float32 and _all_finite(logp, dist.entropy())
+    (logp.sum() + dist.entropy().sum()).backward()
+    assert _grads_finite(head)
+    # samples of near-degenerate Betas land on the clamp, not on 0 or 1
+    d = BetaDistribution(torch.tensor([[1e7, 1.0]]).repeat(512, 1),
+                         torch.tensor([[1.0, 1e7]]).repeat(512, 1), LOW, HIGH)
+    s = d.sample()
+    assert bool(((s >= BETA_EPS) & (s <= 1 - BETA_EPS)).all())
+    assert _all_finite(d.log_prob(s))
+
+
+def test_beta_log_prob_matches_torch_beta_in_float64():
+    g = torch.Generator().manual_seed(1)
+    alpha, beta = 1 + 5 * torch.rand(100, 2, generator=g), 1 + 5 * torch.rand(100, 2, generator=g)
+    u = 0.01 + 0.98 * torch.rand(100, 2, generator=g)
+    ours = BetaDistribution(alpha, beta, LOW, HIGH)
+    ref = Beta(alpha.double(), beta.double())
+    assert torch.allclose(ours.log_prob(u).double(), ref.log_prob(u.double()).sum(-1), atol=1e-5)
+    assert torch.allclose(ours.entropy().double(), ref.entropy().sum(-1), atol=1e-5)
+    assert torch.allclose(ours.deterministic(), alpha / (alpha + beta))
+    assert torch.allclose(ours.to_action(u), LOW + u * (HIGH - LOW))
+
+
+def test_gaussian_clips_the_action_but_scores_the_unclipped_sample():
+    head = make_head("gaussian", 8, LOW, HIGH)
+    with torch.no_grad():
+        head.log_std.fill_(3.0)  # std 20: most samples fall outside [-1, 1]
+    dist = head(torch.randn(512, 8))
+    z = dist.sample()
+    assert bool((z.abs() > 1).any())
+    ref = Normal(dist.mean, dist.log_std.exp()).log_prob(z).sum(-1)
+    assert torch.allclose(dist.log_prob(z), ref)
+    assert torch.equal(dist.to_action(torch.tensor([[-5.0, 5.0]])), torch.tensor([[0.5, 0.1]]))
+    far = torch.full((512, 2), 1e6)
+    dist.log_prob(far).sum().backward()
+    assert _all_finite(dist.log_prob(far)) and _grads_finite(head)
+
+
+def test_tanh_log_prob_finite_for_huge_z_and_matches_reference():
+    head = make_head("gaussian_tanh", 8, LOW, HIGH)
+    dist = head(torch.randn(6, 8))
+    z = torch.tensor([[1e3, -1e3], [50.0, -50.0], [20.0, -20.0], [0.0, 1e-8],
+                      [1e4, -1e4], [3.0, -3.0]])
+    logp = dist.log_prob(z)
+    (logp.sum() + dist.entropy().sum()).backward()
+    assert _all_finite(logp, dist.entropy()) and _grads_finite(head)
+    assert bool(((dist.to_action(z) >= LOW) & (dist.to_action(z) <= HIGH)).all())
+    # the safe log-det equals log(1 - tanh^2) where the naive form is accurate
+    x = torch.linspace(-4, 4, 81, dtype=torch.float64)
+    assert torch.allclose(tanh_log_det_jacobian(x), torch.log(1 - torch.tanh(x) ** 2))
+    # against torch's TransformedDistribution, away from saturation
+    g = torch.Generator().manual_seed(2)
+    mean, std = torch.randn(50, 2, generator=g), 0.3 + torch.rand(50, 2, generator=g)
+    z = mean + std * torch.randn(50, 2, generator=g)
+    ours = type(dist)(mean, std.log(), LOW, HIGH)
+    ref = TransformedDistribution(Normal(mean.double(), std.double()), [TanhTransform()])
+    expected = ref.log_prob(torch.tanh(z.double())).sum(-1)
+    assert torch.allclose(ours.log_prob(z).double(), expected, atol=1e-4)
+    assert torch.allclose(ours.to_action(ours.deterministic()),
+                          (HIGH + LOW) / 2 + (HIGH - LOW) / 2 * torch.tanh(mean))
+
+
+def test_unknown_head_lists_the_known_ones():
+    with pytest.raises(UnknownNameError, match="beta, gaussian, gaussian_tanh"):
+        make_head("cauchy", 4, LOW, HIGH)
