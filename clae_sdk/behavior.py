@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any
@@ -17,6 +18,11 @@ class Behavior(ABC):
     registered probe metrics), and implements: ``reset`` (build the per-episode task
     context from the world), ``head`` (the steering observation head), ``task_reward``
     (weighted reward terms) and ``metrics`` (evaluation numbers for an episode record).
+
+    Optional: ``record_columns(state, context)`` returns extra per-step ``envs x robots x ...``
+    columns for activation datasets (``clae collect --behavior``); a ``reset`` that takes a
+    keyword ``generator`` gets the run's CPU ``torch.Generator`` (see :func:`reset_behavior`),
+    which makes its draws reproducible and resumable.
     """
 
     name: str
@@ -39,3 +45,27 @@ class Behavior(ABC):
     @abstractmethod
     def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
         """Behavior metrics of an evaluation record."""
+
+
+BEHAVIOR_STREAM = 0xBE4A  # mixed into a run's seed for the behavior's own generator
+
+
+def behavior_generator(seed: int) -> torch.Generator:
+    """The CPU generator a run hands to ``Behavior.reset`` (seeded from the run's seed)."""
+    from clae_sdk.sim.seeding import derive_seed
+
+    return torch.Generator().manual_seed(derive_seed(seed, BEHAVIOR_STREAM))
+
+
+def reset_behavior(behavior: Behavior, state: Any, world: Any,
+                   generator: torch.Generator | None = None) -> Any:
+    """``behavior.reset(state, world)``, passing ``generator=`` when its ``reset`` takes one."""
+    if generator is not None and "generator" in inspect.signature(behavior.reset).parameters:
+        return behavior.reset(state, world, generator=generator)
+    return behavior.reset(state, world)
+
+
+def record_columns(behavior: Behavior, state: Any, context: Any) -> dict[str, torch.Tensor]:
+    """The behavior's extra per-step ``envs x robots x ...`` columns (none if it has none)."""
+    columns = getattr(behavior, "record_columns", None)
+    return dict(columns(state, context)) if columns is not None else {}

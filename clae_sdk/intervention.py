@@ -8,10 +8,12 @@ replacement. Hooks live only inside a ``with`` block and are removed on exceptio
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import torch
@@ -127,3 +129,27 @@ def _checked(x: torch.Tensor, new: torch.Tensor | None) -> torch.Tensor | None:
             f"edited activation has shape {tuple(new.shape)}, expected {tuple(x.shape)}"
         )
     return new
+
+
+def policy_intervention_point(spec: str) -> tuple[str, InterventionPoint]:
+    """The name and registered point of ``--policy spec``: a registered policy's
+    ``intervention_point``, or a checkpoint directory's ``config.json`` field of that name."""
+    from clae_sdk.plugins import get_registry
+
+    registry = get_registry()
+    if spec in registry.names("policies"):
+        name = registry.get("policies", spec).intervention_point
+        if not name:
+            able = [p for p in registry.names("policies")
+                    if registry.get("policies", p).intervention_point]
+            raise ClaeError(f"--policy {spec!r} has no intervention point to edit; policies "
+                            f"with one: {', '.join(able) or '(none registered)'}")
+    else:
+        config = Path(spec) / "config.json"
+        try:
+            name = json.loads(config.read_text()).get("intervention_point") or ""
+        except (OSError, json.JSONDecodeError, AttributeError) as exc:
+            raise ClaeError(f"--policy {spec!r}: cannot read {config} ({exc})") from exc
+        if not name:
+            raise ClaeError(f"{config}: no 'intervention_point' field")
+    return name, registry.get("intervention_points", name)

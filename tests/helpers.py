@@ -14,3 +14,17 @@ def planted_dictionary(d_in=30, n_dirs=32, n=20000, active=3, seed=0):
     codes.scatter_(1, idx, mags)
     bias = 0.3 * torch.randn(d_in, generator=g)
     return codes @ directions + bias, directions, codes
+
+
+def fused_sae(d_sae=60, steps=150, seed=0):
+    """A small standard SAE trained briefly on the shipped base policy's fused activations."""
+    from clae_sdk.collect import CollectConfig, collect_activations
+    from clae_sdk.sae import SAETrainConfig, StandardSAE, StandardSAEConfig, train_sae
+
+    data = collect_activations(CollectConfig(steps=60, envs=4, seed=seed), progress=False)
+    torch.manual_seed(seed)
+    sae = StandardSAE(StandardSAEConfig(d_in=data.activations.shape[-1], d_sae=d_sae))
+    train_sae(sae, data.activations, SAETrainConfig(steps=steps, batch_size=256,
+                                                    l1_warm_up_steps=50, seed=seed),
+              progress=False)
+    return sae

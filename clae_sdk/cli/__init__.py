@@ -7,11 +7,13 @@ import sys
 import typer
 
 from clae_sdk.cli import base as base_cmd
+from clae_sdk.cli import collect as collect_cmd
 from clae_sdk.cli import eval as eval_cmd
 from clae_sdk.cli import plugins as plugins_cmd
 from clae_sdk.cli import probe as probe_cmd
 from clae_sdk.cli import sae as sae_cmd
 from clae_sdk.cli import sim as sim_cmd
+from clae_sdk.cli import steer as steer_cmd
 from clae_sdk.cli import telemetry as telemetry_cmd
 from clae_sdk.errors import ClaeError
 
@@ -19,10 +21,12 @@ from clae_sdk.errors import ClaeError
 def _add_builtin_commands(app: typer.Typer) -> None:
     app.command("plugins")(plugins_cmd.plugins)
     app.add_typer(sae_cmd.app, name="sae")
+    app.command("collect")(collect_cmd.collect)
     app.command("probe")(probe_cmd.probe)
     app.add_typer(base_cmd.app, name="base")
     app.command("eval")(eval_cmd.evaluate)
     app.add_typer(sim_cmd.app, name="sim")
+    app.add_typer(steer_cmd.app, name="steer")
     app.add_typer(telemetry_cmd.app, name="telemetry")
 
 

@@ -21,6 +21,12 @@ def parse_params(cls: type, pairs: list[str], option: str = "--param") -> dict[s
             raise typer.BadParameter(f"{pair!r}: expected KEY=VALUE with KEY one of {accepted}",
                                      param_hint=option)
         kind = hints.get(key)
+        optional = [t for t in typing.get_args(kind) if t is not type(None)]
+        if type(None) in typing.get_args(kind) and len(optional) == 1:  # e.g. float | None
+            if raw.lower() == "none":
+                out[key] = None
+                continue
+            kind = optional[0]
         try:
             if kind is bool:
                 out[key] = raw.lower() in ("1", "true", "yes", "on")

@@ -240,6 +240,24 @@ class Simulator:
         """Goal distance, collision-free and success of the current episodes."""
         return outcomes(self.state, self.config.success_radius)
 
+    # ----------------------------------------------------------------- checkpoint
+    def state_dict(self) -> dict:
+        """Everything needed to continue bit-identically: state, observations, RNG, counters."""
+        batch = {k: v.clone() if isinstance(v, torch.Tensor) else v
+                 for k, v in self.batch._asdict().items()}
+        return {"batch": batch, "obs": self.obs.clone(), "generator": self.generator.get_state(),
+                "steps": self._steps, "episode": list(self.episode), "seed": self.seed}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore a :meth:`state_dict` (tensors may arrive on any device)."""
+        batch = {k: v.to(self.device) if isinstance(v, torch.Tensor) else v
+                 for k, v in state["batch"].items()}
+        self.batch = BatchState(**batch)
+        self.obs = state["obs"].to(self.device)
+        self.generator.set_state(state["generator"].cpu())
+        self._steps, self.seed = int(state["steps"]), int(state["seed"])
+        self.episode = [int(e) for e in state["episode"]]
+
     # -------------------------------------------------------------------- compile
     def _call_step(self, state, actions, draws):
         """(state, observations, non-finite counts) from the eager or compiled stages."""

@@ -1,0 +1,125 @@
+"""``clae steer train``: train a steering policy with PPO in the steering environment."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+app = typer.Typer(help="Train steering policies.", no_args_is_help=True)
+
+STEER_CONFIG = "steer_config.json"
+_OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--lr",
+                "head": "--head", "seed": "--seed", "device": "--device"}
+
+
+@app.callback()
+def _group() -> None:
+    """Train steering policies."""
+
+
+def _latents(latents: str | None, probe: Path | None) -> tuple[list[int], str]:
+    """The selected latents and the option they came from."""
+    from clae_sdk.steering.build import parse_latents, probe_latents
+
+    if (latents is None) == (probe is None):
+        raise typer.BadParameter("give exactly one of --latents 1,2,3 or --probe probe.json",
+                                 param_hint="--latents")
+    if latents is not None:
+        return parse_latents(latents), "--latents"
+    return probe_latents(probe), f"--probe {probe}"
+
+
+def _record(out: Path, record: dict, resume: bool) -> None:
+    """Write ``steer_config.json``; on resume it must match the one written before."""
+    from clae_sdk.atomic import atomic_write_text
+    from clae_sdk.errors import ClaeError
+
+    path = out / STEER_CONFIG
+    if resume and path.is_file():
+        saved = json.loads(path.read_text())
+        keys = sorted(set(saved) | set(record))
+        changed = [k for k in keys if k != "device" and saved.get(k) != record.get(k)]
+        if changed:
+            diffs = ", ".join(f"{k}: {saved.get(k)!r} -> {record.get(k)!r}" for k in changed)
+            raise ClaeError(f"{path}: cannot resume with different steering settings ({diffs})")
+    atomic_write_text(path, json.dumps(record, indent=2) + "\n")
+
+
+@app.command()
+def train(
+    sae: Annotated[Path, typer.Option(help="SAE directory.")],
+    out: Annotated[Path, typer.Option(help="Run directory (scalars, checkpoint, actor).")],
+    latents: Annotated[str | None, typer.Option(
+        help="Selected latent indices, e.g. 3,17,42.")] = None,
+    probe: Annotated[Path | None, typer.Option(
+        help="Probe result JSON whose selected latents to use (instead of --latents).")] = None,
+    behavior: Annotated[str, typer.Option(help="Registered behavior.")] = "velocity",
+    edit: Annotated[str, typer.Option(help="Registered edit form.")] = "affine",
+    policy: Annotated[str, typer.Option(help="Registered policy name or checkpoint dir.")] = "base",
+    scenario: Annotated[str | None, typer.Option(
+        help="Registered scenario (default: the behavior's).")] = None,
+    splice: Annotated[str, typer.Option(
+        help="reconstruction (x' = D(l')) or error_preserving (x' = x + D(l') - D(l)).")
+    ] = "reconstruction",
+    steps: Annotated[int, typer.Option(
+        min=1, help="Total agent-steps (env steps x envs x drones).")] = 2_000_000,
+    envs: Annotated[int, typer.Option(min=1, help="Envs simulated at once.")] = 64,
+    drones: Annotated[int, typer.Option(min=1, help="Drones per env.")] = 8,
+    seconds: Annotated[float, typer.Option(min=0.01, help="Episode length (s).")] = 15.0,
+    noise: Annotated[bool, typer.Option(help="Training noise in the simulator.")] = True,
+    head: Annotated[str, typer.Option(help="beta, gaussian or gaussian_tanh.")] = "beta",
+    num_steps: Annotated[int, typer.Option(min=1, help="Rollout length per update.")] = 64,
+    lr: Annotated[float, typer.Option(min=0.0, help="Adam learning rate.")] = 3e-4,
+    ppo: Annotated[list[str] | None, typer.Option(
+        help="Other PPOConfig field KEY=VALUE, repeatable.")] = None,
+    seed: Annotated[int, typer.Option(help="PPO, world and noise seed.")] = 0,
+    resume: Annotated[bool, typer.Option(help="Continue from OUT/checkpoint.pt.")] = False,
+    device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
+) -> None:
+    """Train a steering policy for BEHAVIOR with EDIT edits of the selected SAE latents."""
+    from clae_sdk.cli.options import check_choice, parse_params
+    from clae_sdk.device import resolve_device
+    from clae_sdk.edits import SPLICES
+    from clae_sdk.plugins import get_registry
+    from clae_sdk.steering import HEADS, PPOConfig, train_ppo
+    from clae_sdk.steering.build import build_steering_env
+    from clae_sdk.steering.env import SteeringEnvConfig
+
+    registry = get_registry()
+    check_choice(behavior, registry.names("behaviors"), "--behavior")
+    check_choice(edit, registry.names("edit_forms"), "--edit")
+    if scenario is not None:
+        check_choice(scenario, registry.names("scenarios"), "--scenario")
+    check_choice(splice, list(SPLICES), "--splice")
+    check_choice(head, sorted(HEADS), "--head")
+    extra = parse_params(PPOConfig, ppo or [], "--ppo")
+    clash = sorted(set(extra) & set(_OWN_OPTIONS))
+    if clash:
+        raise typer.BadParameter(f"{clash[0]!r} has its own option {_OWN_OPTIONS[clash[0]]}",
+                                 param_hint="--ppo")
+    selected, source = _latents(latents, probe)
+    resolve_device(device)  # a bad or missing device fails before anything is built
+    env_cfg = SteeringEnvConfig(num_envs=envs, num_drones=drones, scenario=scenario, noise=noise,
+                                episode_seconds=seconds, seed=seed, splice=splice, device=device)
+    env = build_steering_env(sae, selected, behavior, edit, policy, env_cfg,
+                             latents_option=source)
+    cfg = PPOConfig(total_steps=steps, num_steps=num_steps, lr=lr, head=head, seed=seed,
+                    device=device, **extra)
+    record = {"behavior": behavior, "edit": edit, "sae": str(sae.resolve()),
+              "latents": selected, "policy": policy, "point": env.point.path,
+              "scenario": env.scenario, "splice": splice, "num_envs": envs,
+              "num_drones": drones, "episode_seconds": seconds, "noise": noise,
+              "weights": dataclasses.asdict(env.weights), "obs_dim": env.obs_dim,
+              "head_dim": env.behavior.head_dim, "num_params": env.num_params,
+              "device": device}
+    out.mkdir(parents=True, exist_ok=True)
+    _record(out, record, resume)
+    result = train_ppo(env, cfg, run_dir=out, resume=resume)
+    last = result.history[-1] if result.history else {}
+    typer.echo(f"{out}: {len(result.history)} updates, {last.get('global_step', 0)} agent-steps, "
+               f"last episodic return {last.get('episodic_return', float('nan')):.4g}; "
+               f"policy in {out / 'actor'}")

@@ -1,0 +1,67 @@
+"""Building a :class:`SteeringEnv` from names: registered behavior, edit form and policy,
+an SAE directory, and the selected latents (a list or a probe result)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from clae_sdk.errors import ClaeError
+from clae_sdk.rewards import RewardWeights
+from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
+
+
+def parse_latents(text: str, option: str = "--latents") -> list[int]:
+    """``"1,2,3"`` as ``[1, 2, 3]`` (no duplicates)."""
+    try:
+        latents = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise ClaeError(f"{option} {text!r}: expected comma-separated latent indices, "
+                        "e.g. 3,17,42") from None
+    if not latents:
+        raise ClaeError(f"{option}: no latent indices given")
+    if len(set(latents)) != len(latents):
+        raise ClaeError(f"{option} {text!r}: a latent index is repeated")
+    return latents
+
+
+def probe_latents(path: str | Path) -> list[int]:
+    """The latents a probe result file (``clae probe --out``) selected."""
+    from clae_sdk.probe import ProbeResult
+
+    return [int(j) for j in ProbeResult.load(path).selected]
+
+
+def check_latents(latents: Sequence[int], d_sae: int, option: str = "--latents") -> None:
+    """Every index must name one of the SAE's ``d_sae`` latents."""
+    bad = [j for j in latents if not 0 <= j < d_sae]
+    if bad:
+        raise ClaeError(f"{option}: latent index {bad[0]} out of range; the SAE has "
+                        f"d_sae={d_sae} latents (0..{d_sae - 1})")
+
+
+def build_steering_env(sae: str | Path, latents: Sequence[int], behavior: str = "velocity",
+                       edit: str = "affine", policy: str = "base",
+                       config: SteeringEnvConfig | None = None,
+                       weights: RewardWeights | None = None,
+                       latents_option: str = "--latents") -> SteeringEnv:
+    """The steering env of registered ``behavior`` and ``edit`` form on ``policy``
+    (registered name or checkpoint dir) with the SAE saved in directory ``sae``."""
+    from clae_sdk.device import resolve_device
+    from clae_sdk.intervention import policy_intervention_point
+    from clae_sdk.plugins import get_registry
+    from clae_sdk.policies.loading import load_policy_spec
+    from clae_sdk.sae.io import load_sae
+
+    config = config or SteeringEnvConfig()
+    registry = get_registry()
+    behavior_item = registry.get("behaviors", behavior)
+    form = registry.get("edit_forms", edit)
+    if config.scenario is not None:
+        registry.get("scenarios", config.scenario)
+    device = resolve_device(config.device)
+    basis = load_sae(sae, device)
+    check_latents(latents, basis.d_sae, latents_option)
+    module = load_policy_spec(policy, device)
+    _, point = policy_intervention_point(policy)
+    return SteeringEnv(module, point, basis, form, list(latents), behavior_item, config, weights)

@@ -1,0 +1,209 @@
+"""The steering environment: simulator + frozen base policy + SAE edit + behavior reward.
+
+A :class:`~clae_sdk.steering.env_protocol.BatchedEnv` for :func:`train_ppo`. Agents are
+the robots of every env, flattened **env-major**: agent ``a = env * num_drones + robot``
+(``tensor.reshape(E * N, ...)`` of an ``[E, N, ...]`` tensor).
+
+One step, for all robots at once (no loop over robots):
+
+1. the action of each agent is its edit parameters ``p`` (``[A, P]``, in the edit form's
+   bounds; clamped, and a non-finite row leaves that robot unedited);
+2. ``x = F(o)`` at the base policy's intervention point, ``x' = form.apply(x, p, target)``
+   (SAE encode, edit the selected latents, decode with the configured splice),
+   ``u = G(x')`` (:func:`steered_actions`);
+3. ``sim.step(u)``; reward ``steering_reward(behavior.task_reward(s', ctx), C, weights)``
+   with ``C`` the robot's new drone and obstacle collisions of this step;
+4. observation per agent, ``obs_dim = head_dim + k + P`` values::
+
+       [ behavior.head(s', ctx)     (head_dim)   e.g. velocity: v - v*, p, g (9)
+         l_S = E(F(o'))[S]          (k)          selected latents of the *unedited* x
+         (p - low) / (high - low)   (P)          last step's clamped params, unit box ]
+
+   (after a reset, ``p`` is the form's identity).
+
+All envs reset together when the simulator's episode ends (``episode_seconds``): that
+step's ``done`` is true for every agent, ``info["truncated"]`` says it was a time limit,
+``info["final_obs"]`` holds the observation before the reset, and
+``info["episodic_return"]`` the finished returns ``[A]`` (empty on other steps). Then the
+simulator moves on to its next episode and the behavior builds the new context.
+
+``reset(seed)`` reseeds the simulator with ``seed`` (the worlds and noise of
+``Simulator(..., seed=seed)``) and the behavior's generator with
+:func:`~clae_sdk.behavior.behavior_generator`. ``state_dict`` / ``load_state_dict``
+save and restore the simulator (state, observation, RNG, episode counters), the
+behavior generator and the per-agent running values; the behavior context is rebuilt by
+replaying its reset from the saved generator state, which is exact for behaviors whose
+``reset`` takes ``generator=`` and reads only the world (e.g. velocity).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import nn
+
+from clae_sdk.behavior import Behavior, behavior_generator, reset_behavior
+from clae_sdk.device import resolve_device
+from clae_sdk.edits import EditForm, EditTarget, Splice
+from clae_sdk.errors import ClaeError
+from clae_sdk.intervention import InterventionPoint
+from clae_sdk.rewards import RewardWeights, steering_reward
+from clae_sdk.sae.base import SAEBasis
+from clae_sdk.sim.core import Simulator
+
+
+@dataclass
+class SteeringEnvConfig:
+    """Simulator and splice settings; ``scenario=None`` takes the behavior's scenario."""
+
+    num_envs: int = 64
+    num_drones: int = 8
+    scenario: str | None = None
+    noise: bool = True
+    episode_seconds: float = 15.0
+    seed: int = 0
+    splice: Splice = "reconstruction"
+    device: str = "cpu"
+
+
+def steered_actions(policy: nn.Module, point: InterventionPoint, form: EditForm,
+                    target: EditTarget, obs: torch.Tensor, params: torch.Tensor
+                    ) -> torch.Tensor:
+    """``u = G(form.apply(F(o), params, target))`` for ``obs [..., obs_dim]`` and
+    ``params [..., P]`` with the same leading dimensions."""
+    return point.run(policy, lambda x: form.apply(x, params, target).x, obs)
+
+
+class SteeringEnv:
+    """Steer the frozen ``policy`` through ``form`` edits of SAE latents ``latents``."""
+
+    def __init__(self, policy: nn.Module, point: InterventionPoint, sae: SAEBasis,
+                 form: EditForm, latents: Sequence[int] | torch.Tensor, behavior: Behavior,
+                 config: SteeringEnvConfig | None = None,
+                 weights: RewardWeights | None = None):
+        self.config = cfg = config or SteeringEnvConfig()
+        self.device = resolve_device(cfg.device)
+        self.policy, self.point, self.form, self.behavior = (policy.to(self.device), point,
+                                                             form, behavior)
+        self.weights = weights or RewardWeights()
+        self.sae = sae.to(self.device)
+        self.target = EditTarget(self.sae, latents, cfg.splice)
+        self.latents = self.target.latents.to(self.device)
+        k = len(self.latents)
+        low, high = form.bounds(k)
+        self.action_low = low.to(self.device, torch.float32)
+        self.action_high = high.to(self.device, torch.float32)
+        self.identity = form.identity(k).to(self.device, torch.float32)
+        self.num_params = form.num_params(k)
+        self.scenario = cfg.scenario or behavior.scenario
+        self.sim = Simulator(cfg.num_envs, cfg.num_drones, self.scenario, noise=cfg.noise,
+                             seed=cfg.seed, device=self.device,
+                             episode_seconds=cfg.episode_seconds)
+        width = point.read(self.policy, self.sim.obs).shape[-1]
+        if width != self.sae.cfg.d_in:
+            raise ClaeError(f"the SAE has d_in={self.sae.cfg.d_in}, but the policy's activation "
+                            f"at {point.path!r} is {width}-d")
+        self.num_agents = cfg.num_envs * cfg.num_drones
+        self.obs_dim = behavior.head_dim + k + self.num_params
+        self.generator = behavior_generator(cfg.seed)
+        self.context: Any = None
+        self.tick = 0
+        self.params = self.identity.expand(cfg.num_envs, cfg.num_drones, -1).clone()
+        self.episode_return = torch.zeros(self.num_agents, device=self.device)
+        self._start_episode()
+
+    @property
+    def episode_steps(self) -> int:
+        return self.sim.config.episode_steps
+
+    # ------------------------------------------------------------------ protocol
+    @torch.no_grad()
+    def reset(self, seed: int | None = None) -> torch.Tensor:
+        """New episodes in every env (reseeded with ``seed``); returns ``obs [A, obs_dim]``."""
+        if seed is not None:
+            self.sim.reset(seed=seed)
+            self.generator = behavior_generator(seed)
+        else:
+            self.sim.reset()
+        self._start_episode()
+        return self.observe()
+
+    @torch.no_grad()
+    def step(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
+                                                   dict[str, Any]]:
+        """Apply edit parameters ``[A, P]``; returns ``(obs, reward [A], done [A], info)``."""
+        e, n = self.config.num_envs, self.config.num_drones
+        params = torch.as_tensor(actions).to(self.device, torch.float32)
+        if tuple(params.shape) != (self.num_agents, self.num_params):
+            raise ValueError(f"actions must have shape ({self.num_agents}, {self.num_params}) "
+                             f"(agents, edit params), got {tuple(params.shape)}")
+        params = params.reshape(e, n, self.num_params)
+        self.sim.step(self.steer_step(self.sim.obs, params))
+        self.tick += 1
+        state = self.sim.state
+        collisions = state.new_drone_collision.int() + state.new_obstacle_collision.int()
+        reward = steering_reward(self.behavior.task_reward(state, self.context), collisions,
+                                 self.weights).reshape(self.num_agents)
+        finite = params.isfinite().all(-1, keepdim=True)
+        self.params = torch.where(finite, params, self.identity).clamp(self.action_low,
+                                                                       self.action_high)
+        self.episode_return += reward
+        done = self.tick >= self.episode_steps
+        info: dict[str, Any] = {
+            "truncated": torch.full((self.num_agents,), done, device=self.device),
+            "episodic_return": self.episode_return[:0].clone(),
+            "collisions": collisions.reshape(self.num_agents),
+        }
+        if done:
+            info["final_obs"] = self.observe()
+            info["episodic_return"] = self.episode_return.clone()
+            self.sim.reset()
+            self._start_episode()
+        return self.observe(), reward, info["truncated"].clone(), info
+
+    # ------------------------------------------------------------------- pieces
+    def steer_step(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
+        """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
+        ``params [E, N, P]`` (also for deterministic evaluation of a steering policy)."""
+        return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
+
+    def latent_features(self, obs: torch.Tensor) -> torch.Tensor:
+        """``[E, N, k]`` selected latents ``E(F(o))[S]`` of the unedited activation."""
+        return self.sae.encode(self.point.read(self.policy, obs))[..., self.latents]
+
+    @torch.no_grad()
+    def observe(self) -> torch.Tensor:
+        """The steering observation ``[A, obs_dim]`` of the current state (see module doc)."""
+        head = self.behavior.head(self.sim.state, self.context)
+        unit = (self.params - self.action_low) / (self.action_high - self.action_low)
+        obs = torch.cat([head.float(), self.latent_features(self.sim.obs).float(), unit], -1)
+        return obs.reshape(self.num_agents, self.obs_dim)
+
+    def _start_episode(self) -> None:
+        """After a simulator reset: new behavior context, identity params, zero returns."""
+        self._reset_rng = self.generator.get_state()
+        self.context = reset_behavior(self.behavior, self.sim.state, self.sim.world,
+                                      self.generator)
+        self.tick = 0
+        self.params = self.identity.expand_as(self.params).clone()
+        self.episode_return.zero_()
+
+    # --------------------------------------------------------------- checkpoint
+    def state_dict(self) -> dict[str, Any]:
+        """Simulator state, behavior generator (before the last reset), params, returns."""
+        return {"sim": self.sim.state_dict(), "reset_rng": self._reset_rng.clone(),
+                "tick": self.tick, "params": self.params.clone(),
+                "episode_return": self.episode_return.clone()}
+
+    @torch.no_grad()
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`state_dict`; the context is rebuilt by replaying its reset."""
+        self.sim.load_state_dict(state["sim"])
+        self.generator.set_state(state["reset_rng"].cpu())
+        self._start_episode()
+        self.tick = int(state["tick"])
+        self.params = state["params"].to(self.device, torch.float32)
+        self.episode_return = state["episode_return"].to(self.device, torch.float32)
