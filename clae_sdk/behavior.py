@@ -23,12 +23,18 @@ class Behavior(ABC):
     columns for activation datasets (``clae collect --behavior``); a ``reset`` that takes a
     keyword ``generator`` gets the run's CPU ``torch.Generator`` (see :func:`reset_behavior`),
     which makes its draws reproducible and resumable.
+
+    ``metrics_streamable`` (default True) says every value of ``metrics`` is a mean over
+    the record's rows (one per step and robot), so an evaluation may call ``metrics`` on
+    blocks of steps and combine the blocks weighted by their row counts (exact for means);
+    set it False to get the whole record in one call instead.
     """
 
     name: str
     scenario: str = "o_random"
     head_dim: int = 0
     probe_metrics: tuple[str, ...] = ()
+    metrics_streamable: bool = True
 
     @abstractmethod
     def reset(self, state: Any, world: Any) -> Any:

@@ -3,6 +3,11 @@
 Episode ``k`` of an evaluation with seed ``s`` and batch size ``B`` is env ``k mod B`` in
 simulator episode ``k div B`` of a simulator seeded with ``s``; with the defaults every
 method is evaluated on exactly the same worlds.
+
+:func:`run_episodes` is the one episode loop: it drives an :class:`EpisodeDriver` (what
+acts, and what it records) and returns the general metrics. :func:`evaluate_policy` drives
+a plain policy; :func:`clae_sdk.steering.evaluate.evaluate_method` a steering method with a
+behavior's context and metrics.
 """
 
 from __future__ import annotations
@@ -21,7 +26,84 @@ DEFAULT_SEED = 1_000_003
 DEFAULT_BATCH = 1000
 
 
+class EpisodeDriver:
+    """What :func:`run_episodes` drives through each batch of episodes.
+
+    ``start(sim, keep)`` after every (re)set of the simulator (only envs ``[0, keep)`` of
+    the batch count towards the evaluation); ``act(sim)`` returns the actions ``[E, N, 4]``
+    for ``sim.obs``; ``observe(sim)`` after every ``sim.step``.
+    """
+
+    def start(self, sim: Simulator, keep: int) -> None:
+        """A new batch of episodes begins."""
+
+    def act(self, sim: Simulator) -> torch.Tensor:
+        raise NotImplementedError
+
+    def observe(self, sim: Simulator) -> None:
+        """The step's new state is in ``sim``."""
+
+
+class PolicyDriver(EpisodeDriver):
+    """A plain policy: ``actions = policy(obs)``."""
+
+    def __init__(self, policy: PolicyFn):
+        self.policy = policy
+
+    def act(self, sim: Simulator) -> torch.Tensor:
+        return self.policy(sim.obs)
+
+
 @torch.no_grad()
+def run_episodes(
+    driver: EpisodeDriver,
+    scenario: str = "o_random",
+    episodes: int = 1000,
+    seed: int = DEFAULT_SEED,
+    batch: int = DEFAULT_BATCH,
+    num_drones: int = 8,
+    episode_seconds: float = 15.0,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+    telemetry: SimTelemetry | None = None,
+    label: str | None = None,
+) -> EpisodeMetrics:
+    """Run ``episodes`` deterministic episodes driven by ``driver``; the general metrics."""
+    batch = min(batch, episodes)
+    sim = Simulator(batch, num_drones, scenario, noise=False, seed=seed, device=device,
+                    episode_seconds=episode_seconds)
+    radius = sim.config.success_radius
+    parts: dict[str, list[torch.Tensor]] = {"free": [], "success": [], "dist": [], "first": []}
+    chunks = (episodes + batch - 1) // batch
+    with progress_bar(progress) as bar:
+        task = bar.add_task(label or f"evaluate on {scenario}",
+                            total=chunks * sim.config.episode_steps, info="")
+        for chunk in range(chunks):
+            if chunk:
+                sim.reset()
+            keep = min(batch, episodes - chunk * batch)
+            timer = GoalTimer((batch, num_drones), sim.device)
+            driver.start(sim, keep)
+            if telemetry is not None:
+                telemetry.start(sim)
+            for _ in range(sim.config.episode_steps):
+                actions = driver.act(sim)
+                sim.step(actions)
+                timer.update(sim.state.goal_distance, sim.state.time, radius)
+                driver.observe(sim)
+                if telemetry is not None:
+                    telemetry.step(sim, actions)
+                bar.advance(task)
+            out = sim.outcomes()
+            if telemetry is not None:
+                telemetry.end(out)
+            parts["free"].append(out.collision_free[:keep].cpu())
+            parts["success"].append(out.success[:keep].cpu())
+            parts["dist"].append(out.goal_distance[:keep].cpu())
+            parts["first"].append(timer.first[:keep].cpu())
+    return summarize(*(torch.cat(parts[k]) for k in ("free", "success", "dist", "first")))
+
+
 def evaluate_policy(
     policy: PolicyFn,
     scenario: str = "o_random",
@@ -37,33 +119,5 @@ def evaluate_policy(
     """Run ``episodes`` deterministic episodes of ``policy`` (obs [E, N, 40] -> actions).
 
     ``telemetry`` streams env ``telemetry.env`` of every batch live."""
-    batch = min(batch, episodes)
-    sim = Simulator(batch, num_drones, scenario, noise=False, seed=seed, device=device,
-                    episode_seconds=episode_seconds)
-    radius = sim.config.success_radius
-    parts: dict[str, list[torch.Tensor]] = {"free": [], "success": [], "dist": [], "first": []}
-    chunks = (episodes + batch - 1) // batch
-    with progress_bar(progress) as bar:
-        task = bar.add_task(f"evaluate on {scenario}", total=chunks * sim.config.episode_steps,
-                            info="")
-        for chunk in range(chunks):
-            obs = sim.reset() if chunk else sim.obs
-            timer = GoalTimer((batch, num_drones), sim.device)
-            if telemetry is not None:
-                telemetry.start(sim)
-            for _ in range(sim.config.episode_steps):
-                actions = policy(obs)
-                obs, _ = sim.step(actions)
-                timer.update(sim.state.goal_distance, sim.state.time, radius)
-                if telemetry is not None:
-                    telemetry.step(sim, actions)
-                bar.advance(task)
-            out = sim.outcomes()
-            if telemetry is not None:
-                telemetry.end(out)
-            keep = min(batch, episodes - chunk * batch)
-            parts["free"].append(out.collision_free[:keep].cpu())
-            parts["success"].append(out.success[:keep].cpu())
-            parts["dist"].append(out.goal_distance[:keep].cpu())
-            parts["first"].append(timer.first[:keep].cpu())
-    return summarize(*(torch.cat(parts[k]) for k in ("free", "success", "dist", "first")))
+    return run_episodes(PolicyDriver(policy), scenario, episodes, seed, batch, num_drones,
+                        episode_seconds, device, progress, telemetry)

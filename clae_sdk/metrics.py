@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import torch
 
@@ -27,6 +27,9 @@ class EpisodeMetrics:
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
+
+
+GENERAL_METRICS: tuple[str, ...] = tuple(f.name for f in fields(EpisodeMetrics))
 
 
 class GoalTimer:

@@ -28,3 +28,17 @@ def fused_sae(d_sae=60, steps=150, seed=0):
                                                     l1_warm_up_steps=50, seed=seed),
               progress=False)
     return sae
+
+
+def identity_actor(obs_dim, num_latents, head="beta"):
+    """A steering actor whose deterministic action is the affine identity ``m = 1, c = 0``
+    exactly: zero head weights give the Beta mean 0.5, the middle of a box centred on it."""
+    from clae_sdk.steering import ActorCritic
+
+    k = num_latents
+    actor = ActorCritic(obs_dim, torch.tensor([0.5] * k + [-0.1] * k),
+                        torch.tensor([1.5] * k + [0.1] * k), head)
+    with torch.no_grad():
+        for p in actor.head.parameters():
+            p.zero_()
+    return actor

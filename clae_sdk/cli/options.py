@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+from pathlib import Path
 from typing import Any
 
 import typer
@@ -46,3 +47,20 @@ def check_choice(value: str, accepted: list[str], option: str) -> str:
         raise typer.BadParameter(f"{value!r} is not one of: {', '.join(accepted)}",
                                  param_hint=option)
     return value
+
+
+def selected_latents(latents: str | None, probe: Path | None,
+                     required: bool = True) -> tuple[list[int] | None, str]:
+    """The latents of ``--latents 1,2,3`` or ``--probe probe.json`` (exactly one of them;
+    neither gives ``None`` unless ``required``) and the option they came from."""
+    from clae_sdk.steering.build import parse_latents, probe_latents
+
+    both, neither = latents is not None and probe is not None, latents is None and probe is None
+    if both or (required and neither):
+        raise typer.BadParameter("give exactly one of --latents 1,2,3 or --probe probe.json",
+                                 param_hint="--latents")
+    if latents is not None:
+        return parse_latents(latents), "--latents"
+    if probe is not None:
+        return probe_latents(probe), f"--probe {probe}"
+    return None, "--latents"

@@ -9,9 +9,10 @@ from typing import Annotated
 
 import typer
 
+from clae_sdk.steering.build import STEER_CONFIG
+
 app = typer.Typer(help="Train steering policies.", no_args_is_help=True)
 
-STEER_CONFIG = "steer_config.json"
 _OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--lr",
                 "head": "--head", "seed": "--seed", "device": "--device"}
 
@@ -19,18 +20,6 @@ _OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--l
 @app.callback()
 def _group() -> None:
     """Train steering policies."""
-
-
-def _latents(latents: str | None, probe: Path | None) -> tuple[list[int], str]:
-    """The selected latents and the option they came from."""
-    from clae_sdk.steering.build import parse_latents, probe_latents
-
-    if (latents is None) == (probe is None):
-        raise typer.BadParameter("give exactly one of --latents 1,2,3 or --probe probe.json",
-                                 param_hint="--latents")
-    if latents is not None:
-        return parse_latents(latents), "--latents"
-    return probe_latents(probe), f"--probe {probe}"
 
 
 def _record(out: Path, record: dict, resume: bool) -> None:
@@ -81,7 +70,7 @@ def train(
     device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
 ) -> None:
     """Train a steering policy for BEHAVIOR with EDIT edits of the selected SAE latents."""
-    from clae_sdk.cli.options import check_choice, parse_params
+    from clae_sdk.cli.options import check_choice, parse_params, selected_latents
     from clae_sdk.device import resolve_device
     from clae_sdk.edits import SPLICES
     from clae_sdk.plugins import get_registry
@@ -91,7 +80,9 @@ def train(
 
     registry = get_registry()
     check_choice(behavior, registry.names("behaviors"), "--behavior")
-    check_choice(edit, registry.names("edit_forms"), "--edit")
+    trainable = [name for name in registry.names("edit_forms")  # forms with something to learn
+                 if registry.get("edit_forms", name).num_params(1) > 0]
+    check_choice(edit, trainable, "--edit")
     if scenario is not None:
         check_choice(scenario, registry.names("scenarios"), "--scenario")
     check_choice(splice, list(SPLICES), "--splice")
@@ -101,7 +92,7 @@ def train(
     if clash:
         raise typer.BadParameter(f"{clash[0]!r} has its own option {_OWN_OPTIONS[clash[0]]}",
                                  param_hint="--ppo")
-    selected, source = _latents(latents, probe)
+    selected, source = selected_latents(latents, probe)
     resolve_device(device)  # a bad or missing device fails before anything is built
     env_cfg = SteeringEnvConfig(num_envs=envs, num_drones=drones, scenario=scenario, noise=noise,
                                 episode_seconds=seconds, seed=seed, splice=splice, device=device)

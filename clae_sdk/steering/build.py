@@ -10,6 +10,8 @@ from clae_sdk.errors import ClaeError
 from clae_sdk.rewards import RewardWeights
 from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
 
+STEER_CONFIG = "steer_config.json"  # what ``clae steer train`` records in its run directory
+
 
 def parse_latents(text: str, option: str = "--latents") -> list[int]:
     """``"1,2,3"`` as ``[1, 2, 3]`` (no duplicates)."""

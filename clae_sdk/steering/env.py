@@ -77,6 +77,59 @@ def steered_actions(policy: nn.Module, point: InterventionPoint, form: EditForm,
     return point.run(policy, lambda x: form.apply(x, params, target).x, obs)
 
 
+@dataclass
+class SteeringObservation:
+    """The per-robot steering observation ``[head, l_S, unit params]`` (module doc), shared
+    by :class:`SteeringEnv` and the deterministic evaluation of a trained steering policy."""
+
+    policy: nn.Module
+    point: InterventionPoint
+    target: EditTarget
+    behavior: Behavior
+    low: torch.Tensor
+    high: torch.Tensor
+    identity: torch.Tensor
+    latents: torch.Tensor
+
+    @classmethod
+    def build(cls, policy: nn.Module, point: InterventionPoint, form: EditForm,
+              target: EditTarget, behavior: Behavior,
+              device: torch.device | str = "cpu") -> SteeringObservation:
+        """The layout of ``form`` edits of ``target``'s latents, tensors on ``device``."""
+        k = len(target.latents)
+        low, high = form.bounds(k)
+        return cls(policy, point, target, behavior, low.to(device, torch.float32),
+                   high.to(device, torch.float32), form.identity(k).to(device, torch.float32),
+                   target.latents.to(device))
+
+    @property
+    def dim(self) -> int:
+        """``head_dim + k + P``."""
+        return self.behavior.head_dim + len(self.latents) + self.identity.numel()
+
+    def latent_features(self, obs: torch.Tensor) -> torch.Tensor:
+        """``[E, N, k]`` selected latents ``E(F(o))[S]`` of the unedited activation."""
+        return self.target.sae.encode(self.point.read(self.policy, obs))[..., self.latents]
+
+    def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor:
+        """``[E, N, P]`` identity parameters (what the observation shows after a reset)."""
+        return self.identity.expand(num_envs, num_drones, -1).clone()
+
+    def next_params(self, params: torch.Tensor) -> torch.Tensor:
+        """The parameters the next observation shows: clamped, non-finite rows identity."""
+        finite = params.isfinite().all(-1, keepdim=True)
+        return torch.where(finite, params, self.identity).clamp(self.low, self.high)
+
+    @torch.no_grad()
+    def __call__(self, state: Any, obs: torch.Tensor, context: Any,
+                 params: torch.Tensor) -> torch.Tensor:
+        """``[E, N, dim]`` for the simulator ``state``, its observations ``obs [E, N, 40]``,
+        the behavior ``context`` and the last step's clamped ``params [E, N, P]``."""
+        head = self.behavior.head(state, context)
+        unit = (params - self.low) / (self.high - self.low)
+        return torch.cat([head.float(), self.latent_features(obs).float(), unit], -1)
+
+
 class SteeringEnv:
     """Steer the frozen ``policy`` through ``form`` edits of SAE latents ``latents``."""
 
@@ -92,12 +145,11 @@ class SteeringEnv:
         self.sae = sae.to(self.device)
         self.target = EditTarget(self.sae, latents, cfg.splice)
         self.latents = self.target.latents.to(self.device)
-        k = len(self.latents)
-        low, high = form.bounds(k)
-        self.action_low = low.to(self.device, torch.float32)
-        self.action_high = high.to(self.device, torch.float32)
-        self.identity = form.identity(k).to(self.device, torch.float32)
-        self.num_params = form.num_params(k)
+        self.observation = SteeringObservation.build(self.policy, point, form, self.target,
+                                                     behavior, self.device)
+        self.action_low, self.action_high = self.observation.low, self.observation.high
+        self.identity = self.observation.identity
+        self.num_params = form.num_params(len(self.latents))
         self.scenario = cfg.scenario or behavior.scenario
         self.sim = Simulator(cfg.num_envs, cfg.num_drones, self.scenario, noise=cfg.noise,
                              seed=cfg.seed, device=self.device,
@@ -107,11 +159,11 @@ class SteeringEnv:
             raise ClaeError(f"the SAE has d_in={self.sae.cfg.d_in}, but the policy's activation "
                             f"at {point.path!r} is {width}-d")
         self.num_agents = cfg.num_envs * cfg.num_drones
-        self.obs_dim = behavior.head_dim + k + self.num_params
+        self.obs_dim = self.observation.dim
         self.generator = behavior_generator(cfg.seed)
         self.context: Any = None
         self.tick = 0
-        self.params = self.identity.expand(cfg.num_envs, cfg.num_drones, -1).clone()
+        self.params = self.observation.initial_params(cfg.num_envs, cfg.num_drones)
         self.episode_return = torch.zeros(self.num_agents, device=self.device)
         self._start_episode()
 
@@ -147,9 +199,7 @@ class SteeringEnv:
         collisions = state.new_drone_collision.int() + state.new_obstacle_collision.int()
         reward = steering_reward(self.behavior.task_reward(state, self.context), collisions,
                                  self.weights).reshape(self.num_agents)
-        finite = params.isfinite().all(-1, keepdim=True)
-        self.params = torch.where(finite, params, self.identity).clamp(self.action_low,
-                                                                       self.action_high)
+        self.params = self.observation.next_params(params)
         self.episode_return += reward
         done = self.tick >= self.episode_steps
         info: dict[str, Any] = {
@@ -172,14 +222,12 @@ class SteeringEnv:
 
     def latent_features(self, obs: torch.Tensor) -> torch.Tensor:
         """``[E, N, k]`` selected latents ``E(F(o))[S]`` of the unedited activation."""
-        return self.sae.encode(self.point.read(self.policy, obs))[..., self.latents]
+        return self.observation.latent_features(obs)
 
     @torch.no_grad()
     def observe(self) -> torch.Tensor:
         """The steering observation ``[A, obs_dim]`` of the current state (see module doc)."""
-        head = self.behavior.head(self.sim.state, self.context)
-        unit = (self.params - self.action_low) / (self.action_high - self.action_low)
-        obs = torch.cat([head.float(), self.latent_features(self.sim.obs).float(), unit], -1)
+        obs = self.observation(self.sim.state, self.sim.obs, self.context, self.params)
         return obs.reshape(self.num_agents, self.obs_dim)
 
     def _start_episode(self) -> None:

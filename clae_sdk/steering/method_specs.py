@@ -1,0 +1,179 @@
+"""Building an evaluation method from a name and artifact paths (what ``clae eval`` takes).
+
+``base`` needs nothing; ``clae`` / ``multiplicative`` a steering policy directory, the SAE
+and the latents it was trained with (or a ``clae steer train`` run directory, whose
+``steer_config.json`` gives them); ``fixed-scalar`` the SAE and latents (the first one is
+``j``, the top latent of a probe result); ``linear-probe`` a saved linear probe (or an
+activation dataset to fit one on). A missing ``alpha`` / ``eta`` is tuned with
+:mod:`clae_sdk.steering.sweep` and the sweep is returned with the method's record.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from clae_sdk.behavior import Behavior
+from clae_sdk.errors import ClaeError, UnknownNameError
+from clae_sdk.eval import DEFAULT_BATCH
+from clae_sdk.linear_probe import DEFAULT_RIDGE, ProbeTarget
+from clae_sdk.steering.build import STEER_CONFIG, check_latents
+from clae_sdk.steering.methods import SteeringMethod
+from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED
+
+METHODS: tuple[str, ...] = ("base", "fixed-scalar", "linear-probe", "multiplicative", "clae")
+CLOSED_LOOP_EDITS = {"clae": "affine", "multiplicative": "multiplicative"}
+
+
+@dataclass
+class MethodSpec:
+    """A method by name and the artifacts it needs (``None`` alpha / eta: swept)."""
+
+    method: str = "base"
+    policy: str = "base"
+    sae: Path | None = None
+    latents: list[int] | None = None
+    latents_option: str = "--latents"
+    actor: Path | None = None
+    splice: str = "reconstruction"
+    alpha: float | None = None
+    eta: float | None = None
+    linear_probe: Path | None = None
+    activations: Path | None = None
+    probe_target: ProbeTarget = field(default_factory=ProbeTarget)
+    ridge: float = DEFAULT_RIDGE
+
+
+@dataclass
+class SweepSettings:
+    """How a missing ``alpha`` / ``eta`` is tuned (see :mod:`clae_sdk.steering.sweep`)."""
+
+    episodes: int = SWEEP_EPISODES
+    seed: int = SWEEP_SEED
+    batch: int = DEFAULT_BATCH
+    scenario: str | None = None
+    num_drones: int = 8
+    episode_seconds: float = 15.0
+    progress: bool = True
+
+
+def spec_from_run(spec: MethodSpec, run: Path, behavior: str) -> MethodSpec:
+    """``spec`` with the actor, SAE, latents, policy and splice of a steer-train run."""
+    path = Path(run) / STEER_CONFIG
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ClaeError(f"--run {run}: cannot read {path} ({exc})") from exc
+    want = CLOSED_LOOP_EDITS.get(spec.method)
+    if want is None:
+        raise ClaeError(f"--run is for the closed-loop methods ({', '.join(CLOSED_LOOP_EDITS)}), "
+                        f"not {spec.method!r}")
+    if record.get("edit") != want:
+        match = [m for m, e in CLOSED_LOOP_EDITS.items() if e == record.get("edit")]
+        hint = f"; use --method {match[0]}" if match else ""
+        raise ClaeError(f"{path}: the run trained edit {record.get('edit')!r}, but --method "
+                        f"{spec.method} evaluates {want!r}{hint}")
+    if record.get("behavior") != behavior:
+        raise ClaeError(f"{path}: the run steers behavior {record.get('behavior')!r}, not "
+                        f"{behavior!r}")
+    try:
+        return replace(spec, actor=Path(run) / "actor", sae=Path(record["sae"]),
+                       latents=[int(j) for j in record["latents"]],
+                       latents_option=f"--run {run}", policy=str(record["policy"]),
+                       splice=str(record.get("splice", "reconstruction")))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ClaeError(f"{path}: bad or missing field ({exc!r})") from exc
+
+
+def build_method(spec: MethodSpec, behavior: Behavior, device: str = "cpu",
+                 sweep: SweepSettings | None = None) -> tuple[SteeringMethod, dict[str, Any]]:
+    """The method and its record (settings, and the sweep when one chose a constant)."""
+    from clae_sdk.intervention import policy_intervention_point
+    from clae_sdk.policies.loading import load_policy_spec
+    from clae_sdk.steering.methods import BaseMethod
+
+    if spec.method not in METHODS:
+        raise UnknownNameError("method", spec.method, list(METHODS))
+    policy = load_policy_spec(spec.policy, device)
+    point_name, point = policy_intervention_point(spec.policy)
+    record: dict[str, Any] = {"policy": spec.policy, "point": point_name}
+    if spec.method == "base":
+        return BaseMethod(policy), record
+    if spec.method in CLOSED_LOOP_EDITS:
+        method = _closed_loop(spec, policy, point, behavior, device)
+        return method, {**record, **method.config()}
+    from clae_sdk.steering.sweep import sweep_alpha, sweep_eta
+
+    if spec.method == "fixed-scalar":
+        make, value, sweeper = _fixed_scalar(spec, policy, point, device), spec.alpha, sweep_alpha
+    else:
+        make, value, sweeper = _linear_probe(spec, policy, point, device), spec.eta, sweep_eta
+    if value is not None:
+        method = make(value)
+        return method, {**record, **method.config()}
+    result = sweeper(make, behavior, BaseMethod(policy), device=device,
+                     **asdict(sweep or SweepSettings()))
+    method = make(result.chosen)
+    return method, {**record, **method.config(), "sweep": result.as_dict()}
+
+
+def _sae_and_latents(spec: MethodSpec, device: str):
+    from clae_sdk.sae.io import load_sae
+
+    if spec.sae is None or not spec.latents:
+        raise ClaeError(f"--method {spec.method} needs --sae DIR and --latents 1,2,3 or "
+                        "--probe FILE" + (" (or --run DIR)" if spec.method in CLOSED_LOOP_EDITS
+                                          else ""))
+    sae = load_sae(spec.sae, device)
+    check_latents(spec.latents, sae.d_sae, spec.latents_option)
+    return sae, list(spec.latents)
+
+
+def _closed_loop(spec: MethodSpec, policy, point, behavior: Behavior, device: str):
+    from clae_sdk.edits import EditTarget
+    from clae_sdk.plugins import get_registry
+    from clae_sdk.steering.checkpoint import load_actor
+    from clae_sdk.steering.methods import ClosedLoopMethod
+
+    if spec.actor is None:
+        raise ClaeError(f"--method {spec.method} needs --actor DIR (a trained steering policy) "
+                        "or --run DIR (a 'clae steer train' output)")
+    sae, latents = _sae_and_latents(spec, device)
+    form = get_registry().get("edit_forms", CLOSED_LOOP_EDITS[spec.method])
+    actor = load_actor(spec.actor, device)
+    return ClosedLoopMethod(spec.method, actor, policy, point, form,
+                            EditTarget(sae, latents, spec.splice), behavior, device,
+                            settings={"actor": str(spec.actor), "sae": str(spec.sae)})
+
+
+def _fixed_scalar(spec: MethodSpec, policy, point, device: str
+                  ) -> Callable[[float], SteeringMethod]:
+    """``alpha -> x + alpha d_j`` with ``j`` the first latent."""
+    from clae_sdk.steering.methods import fixed_scalar_method
+
+    sae, latents = _sae_and_latents(spec, device)
+    return lambda alpha: fixed_scalar_method(policy, point, sae, latents[0], alpha)
+
+
+def _linear_probe(spec: MethodSpec, policy, point, device: str
+                  ) -> Callable[[float], SteeringMethod]:
+    """``eta -> x + clip_eta(u_t)`` with the saved probe, or one fitted and saved now."""
+    from clae_sdk.dataset import ActivationDataset
+    from clae_sdk.linear_probe import LinearProbe, fit_dataset_probe
+    from clae_sdk.steering.methods import LinearProbeMethod
+
+    if spec.linear_probe is None:
+        raise ClaeError("--method linear-probe needs --linear-probe DIR (a saved probe, or "
+                        "where to save the one fitted with --activations F)")
+    if spec.activations is not None:
+        probe = fit_dataset_probe(ActivationDataset.load(spec.activations), spec.probe_target,
+                                  spec.ridge)
+        probe.save(spec.linear_probe)
+    else:
+        probe = LinearProbe.load(spec.linear_probe)
+    probe = probe.to(device)
+    settings = {"linear_probe": str(spec.linear_probe)}
+    return lambda eta: LinearProbeMethod(policy, point, probe, eta, settings)
