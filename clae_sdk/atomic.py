@@ -1,4 +1,4 @@
-"""Atomic file writes: write to a temporary file beside the target, then rename."""
+"""Atomic writes: write to a temporary file (or directory) beside the target, then rename."""
 
 from __future__ import annotations
 
@@ -26,3 +26,22 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically."""
     return atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def atomic_dir(path: str | Path, fill: Callable[[Path], None]) -> Path:
+    """Call ``fill(tmp_dir)`` on a fresh directory beside ``path``, then rename it into
+    place; a directory already at ``path`` (e.g. a partial earlier attempt) is replaced."""
+    import shutil
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    try:
+        fill(tmp)
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return path

@@ -17,3 +17,11 @@ class UnknownNameError(ClaeError, KeyError):
 
     def __str__(self) -> str:
         return self.args[0]
+
+
+class RunFileError(ClaeError):
+    """A bad run file (``clae run``): the message names the file and the ``section.field``."""
+
+    def __init__(self, file: str, key: str, message: str):
+        self.file, self.key = file, key
+        super().__init__(f"{file}: {key}: {message}")

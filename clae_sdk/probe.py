@@ -12,10 +12,19 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
+from clae_sdk.atomic import atomic_write_text
 from clae_sdk.errors import ClaeError
+
+if TYPE_CHECKING:
+    from clae_sdk.dataset import ActivationDataset
+    from clae_sdk.sae.base import SAEBasis
+
+DEFAULT_K = 8
+DEFAULT_SPLITS = 5
 
 
 class ProbeMetric(ABC):
@@ -52,7 +61,8 @@ def split_ids(traj_ids: torch.Tensor, n_splits: int) -> torch.Tensor:
 
 
 def split_stable_scores(
-    latents: torch.Tensor, y: torch.Tensor, traj_ids: torch.Tensor, n_splits: int = 5
+    latents: torch.Tensor, y: torch.Tensor, traj_ids: torch.Tensor,
+    n_splits: int = DEFAULT_SPLITS
 ) -> torch.Tensor:
     """``S_j = mean_s |rho_js| - std_s |rho_js|`` for every latent ``j``."""
     folds = split_ids(traj_ids, n_splits)
@@ -71,10 +81,7 @@ class ProbeResult:
     n_splits: int
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(asdict(self), indent=2) + "\n")
-        return path
+        return atomic_write_text(path, json.dumps(asdict(self), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> ProbeResult:
@@ -91,7 +98,7 @@ def probe(
     metrics: Mapping[str, torch.Tensor],
     traj_ids: torch.Tensor,
     k: int,
-    n_splits: int = 5,
+    n_splits: int = DEFAULT_SPLITS,
 ) -> ProbeResult:
     """Score every latent against each metric, average the scores, keep the top ``k``."""
     if not metrics:
@@ -111,3 +118,36 @@ def probe(
         k=k,
         n_splits=n_splits,
     )
+
+
+def metric_values(data: ActivationDataset, name: str, option: str = "--metric") -> torch.Tensor:
+    """A registered probe metric computed on an activation dataset's columns, or a column.
+
+    A registered metric is used when the dataset has every column it reads; otherwise a
+    dataset column of that name is used as it is. ``option`` names the setting in errors."""
+    from clae_sdk.plugins import get_registry
+
+    registry = get_registry()
+    metric = registry.get("probe_metrics", name) if name in registry.names("probe_metrics") \
+        else None
+    missing = [c for c in getattr(metric, "columns", ()) if c not in data.columns]
+    if metric is not None and not missing:
+        return metric.compute(data.columns).float()
+    if name in data.columns:
+        return data.columns[name].float().reshape(-1)
+    if metric is not None:
+        raise ClaeError(f"{option} {name!r} reads columns {', '.join(missing)}, which the "
+                        f"dataset lacks; it has: {', '.join(sorted(data.columns))}")
+    accepted = sorted(set(registry.names("probe_metrics")) | set(data.columns))
+    raise ClaeError(f"{option} {name!r}: not a probe metric or dataset column; "
+                    f"accepted: {', '.join(accepted)}")
+
+
+def probe_dataset(data: ActivationDataset, sae: SAEBasis, metrics: list[str], k: int,
+                  n_splits: int = DEFAULT_SPLITS, option: str = "--metric") -> ProbeResult:
+    """:func:`probe` of ``sae``'s latents on an ``ActivationDataset`` against the named
+    metrics (see :func:`metric_values`)."""
+    with torch.no_grad():
+        latents = sae.encode(data.activations.to(sae.W_dec.device)).cpu()
+    values = {name: metric_values(data, name, option) for name in metrics}
+    return probe(latents, values, data.traj_id, k=k, n_splits=n_splits)

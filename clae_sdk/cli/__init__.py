@@ -11,6 +11,8 @@ from clae_sdk.cli import collect as collect_cmd
 from clae_sdk.cli import eval as eval_cmd
 from clae_sdk.cli import plugins as plugins_cmd
 from clae_sdk.cli import probe as probe_cmd
+from clae_sdk.cli import reproduce as reproduce_cmd
+from clae_sdk.cli import runfile as runfile_cmd
 from clae_sdk.cli import sae as sae_cmd
 from clae_sdk.cli import sim as sim_cmd
 from clae_sdk.cli import steer as steer_cmd
@@ -25,6 +27,8 @@ def _add_builtin_commands(app: typer.Typer) -> None:
     app.command("probe")(probe_cmd.probe)
     app.add_typer(base_cmd.app, name="base")
     app.command("eval")(eval_cmd.evaluate)
+    app.command("run")(runfile_cmd.run)
+    app.command("reproduce")(reproduce_cmd.reproduce)
     app.add_typer(sim_cmd.app, name="sim")
     app.add_typer(steer_cmd.app, name="steer")
     app.add_typer(telemetry_cmd.app, name="telemetry")

@@ -30,8 +30,13 @@ def train(
     ship: Annotated[bool, typer.Option(
         help="Also install the result as the shipped 'base'.")] = False,
     device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = "cpu",
+    threads: Annotated[int, typer.Option(
+        min=1, help="Torch CPU threads; the shipped checkpoint was trained with 1, and the "
+                    "same seed and thread count give the same weights.")] = 1,
 ) -> None:
     """Train the attention base policy by DAgger; writes OUT/policy and training curves."""
+    import torch
+
     from clae_sdk.device import resolve_device
     from clae_sdk.policies.dagger import train_base_policy
     from clae_sdk.policies.plots import plot_training
@@ -39,6 +44,7 @@ def train(
     cfg = dataclasses.replace(_DEFAULTS, seed=seed, iterations=iterations, envs=envs,
                               episode_seconds=episode_seconds, epochs=epochs,
                               eval_episodes=eval_episodes, device=str(resolve_device(device)))
+    torch.set_num_threads(threads)
     history = train_base_policy(out, cfg, resume=resume)
     plot_training(history, out / "training_curves.png")
     if ship:

@@ -16,7 +16,8 @@ from rich.table import Table
 
 from clae_sdk.eval import DEFAULT_BATCH, DEFAULT_SEED
 from clae_sdk.linear_probe import DEFAULT_RIDGE
-from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED_OFFSET
+from clae_sdk.steering.sweep import SWEEP_EPISODES
+from clae_sdk.steering.table import RESULT_FIELDS
 from clae_sdk.telemetry.options import TelemetryOptions, with_telemetry_options
 from clae_sdk.telemetry.sim_stream import SimTelemetry
 
@@ -102,7 +103,7 @@ def evaluate(
     from clae_sdk.plugins import get_registry
 
     if table:
-        _print_table(table, table_out)
+        print_table(table, table_out)
         return
     registry = get_registry()
     if scenario is not None:
@@ -171,25 +172,17 @@ def _evaluate_method(spec, behavior: str, scenario: str | None, sweep_episodes: 
     from clae_sdk.atomic import atomic_write_text
     from clae_sdk.device import resolve_device
     from clae_sdk.plugins import get_registry
-    from clae_sdk.steering.evaluate import evaluate_method
-    from clae_sdk.steering.method_specs import SweepSettings, build_method
-    from clae_sdk.steering.table import method_result
+    from clae_sdk.steering.method_specs import evaluate_spec
 
     item = get_registry().get("behaviors", behavior)
     scenario = scenario or item.scenario
     torch_device = str(resolve_device(device))
-    sweep = SweepSettings(episodes=sweep_episodes, seed=seed + SWEEP_SEED_OFFSET,
-                          batch=batch, scenario=scenario, episode_seconds=seconds,
-                          progress=not as_json)
-    method, record = build_method(spec, item, torch_device, sweep)
     config = {"command": "eval", "behavior": behavior, "method": spec.method,
               "scenario": scenario, "seed": seed}
     with _sim_telemetry(telemetry, config) as stream:
-        metrics = evaluate_method(method, item, episodes, seed=seed, batch=batch,
-                                  scenario=scenario, device=torch_device,
-                                  progress=not as_json, episode_seconds=seconds,
-                                  telemetry=stream)
-    result = method_result(spec.method, behavior, scenario, seed, metrics, record)
+        result = evaluate_spec(spec, item, episodes, seed, batch, scenario, torch_device,
+                               seconds, sweep_episodes=sweep_episodes, progress=not as_json,
+                               telemetry=stream)
     text = json.dumps(result)
     if out is not None:
         atomic_write_text(out, json.dumps(result, indent=2) + "\n")
@@ -197,9 +190,9 @@ def _evaluate_method(spec, behavior: str, scenario: str | None, sweep_episodes: 
         print(text)
         return
     title = f"{spec.method} on {behavior}/{scenario} ({episodes} deterministic episodes)"
-    _print_metrics(title, metrics)
-    if "sweep" in record:
-        sweep_record = record["sweep"]
+    _print_metrics(title, {k: v for k, v in result.items() if k not in RESULT_FIELDS})
+    sweep_record = result["config"].get("sweep")
+    if sweep_record is not None:
         Console().print(f"{sweep_record['parameter']} = {sweep_record['chosen']:g} chosen by "
                         f"a sweep over {len(sweep_record['rows'])} values "
                         f"({sweep_record['episodes']} episodes each, seed {sweep_record['seed']})")
@@ -229,7 +222,7 @@ def _print_metrics(title: str, metrics: dict[str, float]) -> None:
     Console().print(table)
 
 
-def _print_table(paths: list[Path], stem: Path | None) -> None:
+def print_table(paths: list[Path], stem: Path | None) -> None:
     """Table (a) of the results in ``paths``: printed, and written as markdown and JSON."""
     from clae_sdk.steering.table import (
         HEADERS,

@@ -13,7 +13,8 @@ from rich.table import Table
 from clae_sdk.cli.options import check_choice, parse_params
 from clae_sdk.dataset import ActivationDataset
 from clae_sdk.device import resolve_device
-from clae_sdk.sae import SAETrainConfig, load_sae, save_sae, train_sae
+from clae_sdk.sae import SAETrainConfig, load_sae
+from clae_sdk.sae.fit import DEFAULT_ARCHITECTURE, DEFAULT_D_SAE
 from clae_sdk.sae.metrics import sae_report
 
 app = typer.Typer(help="Train and evaluate SAE bases.", no_args_is_help=True)
@@ -37,8 +38,9 @@ def _print_report(report: dict[str, float], as_json: bool) -> None:
 def train(
     activations: Activations,
     out: Annotated[Path, typer.Option(help="Output directory for the SAE.")],
-    architecture: Annotated[str, typer.Option(help="Registered SAE basis.")] = "standard",
-    d_sae: Annotated[int, typer.Option(help="Number of latents.")] = 64,
+    architecture: Annotated[str, typer.Option(help="Registered SAE basis.")
+                            ] = DEFAULT_ARCHITECTURE,
+    d_sae: Annotated[int, typer.Option(help="Number of latents.")] = DEFAULT_D_SAE,
     param: Annotated[
         list[str] | None, typer.Option(help="Basis config KEY=VALUE, repeatable.")
     ] = None,
@@ -52,26 +54,20 @@ def train(
 ) -> None:
     """Train an SAE basis on recorded activations and save it to OUT."""
     from clae_sdk.plugins import get_registry
+    from clae_sdk.sae.fit import fit_sae, new_sae, write_sae_dir
 
     registry = get_registry()
     check_choice(architecture, registry.names("sae_bases"), "--architecture")
     cls = registry.get("sae_bases", architecture)
     data = ActivationDataset.load(activations)
-    fields = {"d_in": data.activations.shape[-1], "d_sae": d_sae}
-    fields.update(parse_params(cls.config_class, param or []))
-    torch_device = resolve_device(device)
-    import torch
-
-    torch.manual_seed(seed)
-    sae = cls(cls.config_class(**fields)).to(torch_device)
+    params = parse_params(cls.config_class, param or [])
+    sae = new_sae(architecture, data.activations.shape[-1], d_sae, params, seed,
+                  resolve_device(device))
     cfg = SAETrainConfig(steps=steps, batch_size=batch_size, lr=lr,
                          l1_warm_up_steps=l1_warm_up_steps, seed=seed)
-    history = train_sae(sae, data.activations, cfg, progress=not as_json)
-    sae.cfg.metadata.update({"dataset": str(activations), "train": vars(cfg)})
-    save_sae(sae, out)
-    (out / "history.json").write_text(json.dumps(history) + "\n")
-    report = sae_report(sae, data.activations.to(torch_device))
-    (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n")
+    history, report = fit_sae(sae, data.activations, cfg, str(activations),
+                              progress=not as_json)
+    write_sae_dir(sae, out, history, report)
     _print_report({"saved": str(out), **report} if as_json else report, as_json)
 
 

@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
-
-from clae_sdk.steering.build import STEER_CONFIG
 
 app = typer.Typer(help="Train steering policies.", no_args_is_help=True)
 
@@ -20,22 +16,6 @@ _OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--l
 @app.callback()
 def _group() -> None:
     """Train steering policies."""
-
-
-def _record(out: Path, record: dict, resume: bool) -> None:
-    """Write ``steer_config.json``; on resume it must match the one written before."""
-    from clae_sdk.atomic import atomic_write_text
-    from clae_sdk.errors import ClaeError
-
-    path = out / STEER_CONFIG
-    if resume and path.is_file():
-        saved = json.loads(path.read_text())
-        keys = sorted(set(saved) | set(record))
-        changed = [k for k in keys if k != "device" and saved.get(k) != record.get(k)]
-        if changed:
-            diffs = ", ".join(f"{k}: {saved.get(k)!r} -> {record.get(k)!r}" for k in changed)
-            raise ClaeError(f"{path}: cannot resume with different steering settings ({diffs})")
-    atomic_write_text(path, json.dumps(record, indent=2) + "\n")
 
 
 @app.command()
@@ -75,14 +55,17 @@ def train(
     from clae_sdk.edits import SPLICES
     from clae_sdk.plugins import get_registry
     from clae_sdk.steering import HEADS, PPOConfig, train_ppo
-    from clae_sdk.steering.build import build_steering_env
+    from clae_sdk.steering.build import (
+        build_steering_env,
+        steer_record,
+        trainable_edit_forms,
+        write_steer_record,
+    )
     from clae_sdk.steering.env import SteeringEnvConfig
 
     registry = get_registry()
     check_choice(behavior, registry.names("behaviors"), "--behavior")
-    trainable = [name for name in registry.names("edit_forms")  # forms with something to learn
-                 if registry.get("edit_forms", name).num_params(1) > 0]
-    check_choice(edit, trainable, "--edit")
+    check_choice(edit, trainable_edit_forms(), "--edit")
     if scenario is not None:
         check_choice(scenario, registry.names("scenarios"), "--scenario")
     check_choice(splice, list(SPLICES), "--splice")
@@ -100,15 +83,8 @@ def train(
                              latents_option=source)
     cfg = PPOConfig(total_steps=steps, num_steps=num_steps, lr=lr, head=head, seed=seed,
                     device=device, **extra)
-    record = {"behavior": behavior, "edit": edit, "sae": str(sae.resolve()),
-              "latents": selected, "policy": policy, "point": env.point.path,
-              "scenario": env.scenario, "splice": splice, "num_envs": envs,
-              "num_drones": drones, "episode_seconds": seconds, "noise": noise,
-              "weights": dataclasses.asdict(env.weights), "obs_dim": env.obs_dim,
-              "head_dim": env.behavior.head_dim, "num_params": env.num_params,
-              "device": device}
     out.mkdir(parents=True, exist_ok=True)
-    _record(out, record, resume)
+    write_steer_record(out, steer_record(env, sae, edit, policy), resume)
     result = train_ppo(env, cfg, run_dir=out, resume=resume)
     last = result.history[-1] if result.history else {}
     typer.echo(f"{out}: {len(result.history)} updates, {last.get('global_step', 0)} agent-steps, "

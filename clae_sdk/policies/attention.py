@@ -28,7 +28,7 @@ class AttentionPolicyConfig:
 
     hidden: int = 10
     action_dim: int = 4
-    feed_forward: int = 64
+    feed_forward: int = 128
 
 
 def _encoder(d_in: int, hidden: int) -> nn.Sequential:

@@ -54,7 +54,7 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Attenti
                         f"accepted: {ARCHITECTURE!r}")
     model = AttentionNavPolicy(AttentionPolicyConfig(
         hidden=int(config.get("hidden", 10)), action_dim=int(config.get("action_dim", 4)),
-        feed_forward=int(config.get("feed_forward", 64))))
+        feed_forward=int(config.get("feed_forward", AttentionPolicyConfig.feed_forward))))
     note = f"{cfg_path} (hidden={model.cfg.hidden}, feed_forward={model.cfg.feed_forward})"
     model.load_state_dict(checked_state(tensors, model.state_dict(), weights_path, note))
     if "sha256" in config and weights_hash(model) != config["sha256"]:

@@ -38,7 +38,7 @@ class BaseTrainConfig:
     """Settings of ``clae base train`` (defaults reproduce the shipped checkpoint)."""
 
     seed: int = 0
-    iterations: int = 12
+    iterations: int = 30
     envs: int = 128
     episode_seconds: float = 15.0
     keep_every: int = 4
@@ -51,7 +51,7 @@ class BaseTrainConfig:
     near_neighbor: float = 0.5  # m to the nearest neighbor under which samples weigh more
     near_weight: float = 10.0
     hidden: int = 10
-    feed_forward: int = 64
+    feed_forward: int = 128
     scenarios: tuple[str, ...] = ("o_random", "square_to_square")
     eval_episodes: int = 64
     eval_seconds: float = 15.0

@@ -3,9 +3,13 @@ an SAE directory, and the selected latents (a list or a probe result)."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+from clae_sdk.behavior import Behavior
 from clae_sdk.errors import ClaeError
 from clae_sdk.rewards import RewardWeights
 from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
@@ -42,22 +46,34 @@ def check_latents(latents: Sequence[int], d_sae: int, option: str = "--latents")
                         f"d_sae={d_sae} latents (0..{d_sae - 1})")
 
 
-def build_steering_env(sae: str | Path, latents: Sequence[int], behavior: str = "velocity",
+def trainable_edit_forms() -> list[str]:
+    """The registered edit forms with parameters for a steering policy to learn."""
+    from clae_sdk.plugins import get_registry
+
+    registry = get_registry()
+    return [name for name in registry.names("edit_forms")
+            if registry.get("edit_forms", name).num_params(1) > 0]
+
+
+def build_steering_env(sae: str | Path, latents: Sequence[int],
+                       behavior: str | Behavior = "velocity",
                        edit: str = "affine", policy: str = "base",
                        config: SteeringEnvConfig | None = None,
                        weights: RewardWeights | None = None,
                        latents_option: str = "--latents") -> SteeringEnv:
-    """The steering env of registered ``behavior`` and ``edit`` form on ``policy``
-    (registered name or checkpoint dir) with the SAE saved in directory ``sae``."""
+    """The steering env of ``behavior`` (a registered name or an instance) and registered
+    ``edit`` form on ``policy`` (registered name or checkpoint dir) with the SAE saved in
+    directory ``sae``."""
     from clae_sdk.device import resolve_device
     from clae_sdk.intervention import policy_intervention_point
     from clae_sdk.plugins import get_registry
     from clae_sdk.policies.loading import load_policy_spec
     from clae_sdk.sae.io import load_sae
+    from clae_sdk.steering.evaluate import resolve_behavior
 
     config = config or SteeringEnvConfig()
     registry = get_registry()
-    behavior_item = registry.get("behaviors", behavior)
+    behavior_item = resolve_behavior(behavior)
     form = registry.get("edit_forms", edit)
     if config.scenario is not None:
         registry.get("scenarios", config.scenario)
@@ -67,3 +83,34 @@ def build_steering_env(sae: str | Path, latents: Sequence[int], behavior: str = 
     module = load_policy_spec(policy, device)
     _, point = policy_intervention_point(policy)
     return SteeringEnv(module, point, basis, form, list(latents), behavior_item, config, weights)
+
+
+def steer_record(env: SteeringEnv, sae: str | Path, edit: str, policy: str) -> dict[str, Any]:
+    """What a steering run records in ``steer_config.json`` (read back by ``clae eval
+    --steer-run``): behavior, edit (registered name), SAE, latents, policy, point, env and
+    reward settings."""
+    cfg = env.config
+    return {"behavior": env.behavior.name, "edit": edit, "sae": str(Path(sae).resolve()),
+            "latents": [int(j) for j in env.latents.tolist()], "policy": policy,
+            "point": env.point.path, "scenario": env.scenario, "splice": cfg.splice,
+            "num_envs": cfg.num_envs, "num_drones": cfg.num_drones,
+            "episode_seconds": cfg.episode_seconds, "noise": cfg.noise,
+            "weights": dataclasses.asdict(env.weights), "obs_dim": env.obs_dim,
+            "head_dim": env.behavior.head_dim, "num_params": env.num_params,
+            "device": cfg.device}
+
+
+def write_steer_record(out: str | Path, record: dict[str, Any], resume: bool) -> Path:
+    """Write ``out/steer_config.json``; on resume it must match the one written before
+    (except the device)."""
+    from clae_sdk.atomic import atomic_write_text
+
+    path = Path(out) / STEER_CONFIG
+    if resume and path.is_file():
+        saved = json.loads(path.read_text())
+        keys = sorted(set(saved) | set(record))
+        changed = [k for k in keys if k != "device" and saved.get(k) != record.get(k)]
+        if changed:
+            diffs = ", ".join(f"{k}: {saved.get(k)!r} -> {record.get(k)!r}" for k in changed)
+            raise ClaeError(f"{path}: cannot resume with different steering settings ({diffs})")
+    return atomic_write_text(path, json.dumps(record, indent=2) + "\n")

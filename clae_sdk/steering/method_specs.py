@@ -22,7 +22,7 @@ from clae_sdk.eval import DEFAULT_BATCH
 from clae_sdk.linear_probe import DEFAULT_RIDGE, ProbeTarget
 from clae_sdk.steering.build import STEER_CONFIG, check_latents
 from clae_sdk.steering.methods import SteeringMethod
-from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED
+from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED, SWEEP_SEED_OFFSET
 
 METHODS: tuple[str, ...] = ("base", "fixed-scalar", "linear-probe", "multiplicative", "clae")
 CLOSED_LOOP_EDITS = {"clae": "affine", "multiplicative": "multiplicative"}
@@ -118,6 +118,30 @@ def build_method(spec: MethodSpec, behavior: Behavior, device: str = "cpu",
                      **asdict(sweep or SweepSettings()))
     method = make(result.chosen)
     return method, {**record, **method.config(), "sweep": result.as_dict()}
+
+
+def evaluate_spec(spec: MethodSpec, behavior: Behavior, episodes: int, seed: int,
+                  batch: int = DEFAULT_BATCH, scenario: str | None = None, device: str = "cpu",
+                  episode_seconds: float = 15.0, num_drones: int = 8,
+                  sweep_episodes: int = SWEEP_EPISODES, progress: bool = True,
+                  telemetry: Any = None) -> dict[str, Any]:
+    """Build ``spec``'s method (a missing ``alpha`` / ``eta`` swept on ``sweep_episodes``
+    episodes of the worlds of ``seed + 1``), evaluate it on ``episodes`` deterministic
+    episodes and return its result object (:func:`~clae_sdk.steering.table.method_result`,
+    what ``clae eval --behavior --out`` writes)."""
+    from clae_sdk.steering.evaluate import evaluate_method
+    from clae_sdk.steering.table import method_result
+
+    scenario = scenario or behavior.scenario
+    sweep = SweepSettings(episodes=sweep_episodes, seed=seed + SWEEP_SEED_OFFSET, batch=batch,
+                          scenario=scenario, num_drones=num_drones,
+                          episode_seconds=episode_seconds, progress=progress)
+    method, record = build_method(spec, behavior, device, sweep)
+    metrics = evaluate_method(method, behavior, episodes, seed=seed, batch=batch,
+                              scenario=scenario, device=device, progress=progress,
+                              num_drones=num_drones, episode_seconds=episode_seconds,
+                              telemetry=telemetry)
+    return method_result(spec.method, behavior.name, scenario, seed, metrics, record)
 
 
 def _sae_and_latents(spec: MethodSpec, device: str):

@@ -148,17 +148,25 @@ def _explained_variance(pred: torch.Tensor, target: torch.Tensor) -> float:
     return float("nan") if float(var) == 0.0 else float(1.0 - (target - pred).var() / var)
 
 
+def check_batch(cfg: PPOConfig, num_agents: int) -> int:
+    """The number of updates ``cfg`` makes with ``num_agents`` agents; raises unless it
+    covers at least one batch split into minibatches of at least 2 samples."""
+    batch_size = cfg.num_steps * num_agents
+    num_updates = cfg.total_steps // batch_size
+    if num_updates < 1 or batch_size // cfg.num_minibatches < 2:
+        raise ClaeError(f"total_steps={cfg.total_steps} must cover at least one batch of "
+                        f"num_steps x num_agents = {batch_size} agent-steps, split into "
+                        f"{cfg.num_minibatches} minibatches of at least 2")
+    return num_updates
+
+
 def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None,
               resume: bool = False, progress: bool = True,
               callbacks: Sequence[Callback] = ()) -> PPOResult:
     """Train a steering policy on ``env``; ``callbacks`` get each update's row and the model."""
     device = resolve_device(cfg.device)
     agents, batch_size = env.num_agents, cfg.num_steps * env.num_agents
-    num_updates = cfg.total_steps // batch_size
-    if num_updates < 1 or batch_size // cfg.num_minibatches < 2:
-        raise ClaeError(f"total_steps={cfg.total_steps} must cover at least one batch of "
-                        f"num_steps x num_agents = {batch_size} agent-steps, split into "
-                        f"{cfg.num_minibatches} minibatches of at least 2")
+    num_updates = check_batch(cfg, agents)
     run = Path(run_dir) if run_dir is not None else None
     ckpt_path = run / CHECKPOINT_FILE if run is not None else None
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -45,19 +46,32 @@ def read_scalars(path: str | Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
-def plot_scalars(history: list[dict[str, float]], path: str | Path) -> Path:
-    """One panel per scalar against ``global_step``, as a PNG."""
-    names = [c for c in COLUMNS if c not in ("update", "global_step")]
-    cols = 3
-    rows = math.ceil(len(names) / cols)
+def panel_grid(count: int, cols: int = 3) -> tuple[Any, list[Any]]:
+    """A figure of ``count`` panels, ``cols`` per row (unused ones hidden), and the panels."""
+    cols = max(1, min(cols, count))
+    rows = max(1, math.ceil(count / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3 * rows), squeeze=False)
-    steps = [row["global_step"] for row in history]
-    for ax, name in zip(axes.flat, names, strict=False):
-        ax.plot(steps, [row[name] for row in history], marker="." if len(steps) < 50 else None)
-        ax.set(title=name, xlabel="global step")
-    for ax in list(axes.flat)[len(names):]:
+    for ax in list(axes.flat)[count:]:
         ax.set_visible(False)
+    return fig, list(axes.flat)[:count]
+
+
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Lay ``fig`` out, write it to ``path`` as a PNG (atomically) and close it."""
     fig.tight_layout()
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
     plt.close(fig)
     return Path(path)
+
+
+def plot_scalars(history: list[dict[str, float]], path: str | Path, x: str = "global_step",
+                 names: list[str] | None = None) -> Path:
+    """One panel per scalar (default: the PPO columns) against ``x``, as a PNG."""
+    names = names or [c for c in COLUMNS if c not in ("update", "global_step")]
+    fig, axes = panel_grid(len(names))
+    steps = [row[x] for row in history]
+    for ax, name in zip(axes, names, strict=True):
+        ax.plot(steps, [row.get(name, math.nan) for row in history],
+                marker="." if len(steps) < 50 else None)
+        ax.set(title=name, xlabel=x.replace("_", " "))
+    return save_figure(fig, path)

@@ -1,0 +1,30 @@
+"""``clae reproduce BEHAVIOR``: run the shipped run files of a paper table and print it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from clae_sdk.cli.runfile import QUICK_HELP
+
+
+def reproduce(
+    behavior: Annotated[str, typer.Argument(help="Behavior with shipped run files (velocity).")],
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory (default: runs/reproduce/BEHAVIOR, -quick with --quick).")
+    ] = None,
+    quick: Annotated[bool, typer.Option(help=QUICK_HELP)] = False,
+    resume: Annotated[bool, typer.Option(
+        help="Continue: skip the stages whose outputs exist.")] = False,
+) -> None:
+    """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's Table (a),
+    sharing the data, SAE and probe; prints the table and writes OUT/table_a.md/.json."""
+    from clae_sdk.cli.eval import print_table
+    from clae_sdk.runfile.reproduce import reproduce as run_all
+    from clae_sdk.steering.table import TABLE_STEM
+
+    out = out or Path("runs") / "reproduce" / (f"{behavior}-quick" if quick else behavior)
+    results = run_all(behavior, out, quick=quick, resume=resume, echo=typer.echo)
+    print_table(results, out / TABLE_STEM)

@@ -1,0 +1,36 @@
+"""``clae run RUN.toml``: a whole experiment from one run file (see docs/runs.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+QUICK_HELP = "Scale every budget down (tests, smoke runs; see docs/runs.md)."
+
+
+def run(
+    file: Annotated[Path, typer.Argument(help="Run file (TOML).", metavar="RUN.toml")],
+    out: Annotated[Path | None, typer.Option(
+        help="Run directory (overrides \\[run] out of the file).")] = None,
+    print_config: Annotated[bool, typer.Option(
+        "--print-config", help="Print the resolved config (TOML, defaults filled in) and exit."
+    )] = False,
+    resume: Annotated[bool, typer.Option(
+        help="Continue a run in OUT: skip the stages whose outputs exist.")] = False,
+    quick: Annotated[bool, typer.Option(help=QUICK_HELP)] = False,
+) -> None:
+    """Collect -> SAE -> probe -> steer -> eval, as RUN.toml says, into the run directory."""
+    from clae_sdk.runfile import config_toml, load_run_config
+    from clae_sdk.runfile.pipeline import run_pipeline
+
+    cfg = load_run_config(file, out=out, quick=quick)
+    if print_config:
+        typer.echo(config_toml(cfg), nl=False)
+        return
+    summary = run_pipeline(cfg, resume=resume, echo=typer.echo)
+    for method, metrics in summary["eval"].items():
+        shown = ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()
+                          if isinstance(v, float))
+        typer.echo(f"{method}: {shown}")

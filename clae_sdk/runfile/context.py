@@ -1,0 +1,131 @@
+"""Where a run's files live, and what its stages share (config, behavior, artifact paths).
+
+Run directory layout::
+
+    config.toml               the resolved config (clae run --print-config)
+    activations.safetensors   [collect]
+    sae/                      [sae]: sae_weights.safetensors, cfg.json, history.json, metrics.json
+    probe.json                [probe]
+    steer/                    [steer]: steer_config.json, scalars.csv/.png, checkpoint.pt, actor/
+    linear_probe/             the linear probe fitted for eval method linear-probe
+    eval/<method>.json        one result per method (clae eval --out format)
+    plots/                    sae_history.png, probe_scores.png, eval.png
+    stages.json               what each invocation did with each stage
+    metrics.json              the final summary
+
+A section with a ``path`` uses that artifact instead of its own (relative paths start
+from the run directory), so a run can reuse another run's data, SAE, probe or policy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+from clae_sdk.behavior import Behavior
+from clae_sdk.runfile.checks import run_path
+from clae_sdk.runfile.config import RunConfig
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    """The files of run directory ``root``."""
+
+    root: Path
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.toml"
+
+    @property
+    def activations(self) -> Path:
+        return self.root / "activations.safetensors"
+
+    @property
+    def sae(self) -> Path:
+        return self.root / "sae"
+
+    @property
+    def probe(self) -> Path:
+        return self.root / "probe.json"
+
+    @property
+    def steer(self) -> Path:
+        return self.root / "steer"
+
+    @property
+    def linear_probe(self) -> Path:
+        return self.root / "linear_probe"
+
+    def eval(self, method: str) -> Path:
+        return self.root / "eval" / f"{method}.json"
+
+    @property
+    def plots(self) -> Path:
+        return self.root / "plots"
+
+    @property
+    def stages(self) -> Path:
+        return self.root / "stages.json"
+
+    @property
+    def metrics(self) -> Path:
+        return self.root / "metrics.json"
+
+
+@dataclass
+class RunContext:
+    """One invocation of a run: its config, files and options."""
+
+    cfg: RunConfig
+    resume: bool = False
+    progress: bool = True
+    paths: RunPaths = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.paths = RunPaths(Path(self.cfg.run.out))
+
+    @cached_property
+    def behavior(self) -> Behavior:
+        """The registered behavior with the run's task weights."""
+        from clae_sdk.plugins import get_registry
+        from clae_sdk.runfile.task_weights import with_task_weights
+
+        registered = get_registry().get("behaviors", self.cfg.steer.behavior)
+        return with_task_weights(registered, self.cfg.steer.task_weights)
+
+    @cached_property
+    def device(self) -> str:
+        from clae_sdk.device import resolve_device
+
+        return str(resolve_device(self.cfg.run.device))
+
+    def reused(self, section: str) -> Path | None:
+        """The artifact a section's ``path`` names, if it names one."""
+        given = self.cfg.section(section).path
+        return run_path(self.cfg, given) if given is not None else None
+
+    @property
+    def activations(self) -> Path:
+        return self.reused("collect") or self.paths.activations
+
+    @property
+    def sae_dir(self) -> Path:
+        return self.reused("sae") or self.paths.sae
+
+    @property
+    def probe_file(self) -> Path:
+        return self.reused("probe") or self.paths.probe
+
+    @property
+    def steer_dir(self) -> Path:
+        return self.reused("steer") or self.paths.steer
+
+    def latents(self) -> tuple[list[int], str]:
+        """The latents to steer (``steer.latents`` or the probe's) and where they came from."""
+        from clae_sdk.steering.build import probe_latents
+
+        if self.cfg.steer.latents is not None:
+            return list(self.cfg.steer.latents), f"{self.cfg.source}: steer.latents"
+        return probe_latents(self.probe_file), f"probe {self.probe_file}"

@@ -1,0 +1,59 @@
+"""``clae reproduce BEHAVIOR``: the shipped run files of a paper table, run in order.
+
+``clae_sdk/artifacts/runs/<behavior>/`` holds one run file per method and
+``reproduce.toml``, whose ``runs`` lists them in order (file stems). Each runs into
+``OUT/<stem>``; the first one makes the activations, SAE and probe, and the later ones
+name them with ``path = "../<first>/..."``. Every file is checked before the first
+stage starts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from clae_sdk.errors import ClaeError, RunFileError
+from clae_sdk.runfile.config import RunConfig
+from clae_sdk.runfile.context import RunPaths
+from clae_sdk.runfile.load import load_run_config, read_toml
+from clae_sdk.runfile.pipeline import Echo, run_pipeline
+
+RUNS_DIR = Path(__file__).resolve().parent.parent / "artifacts" / "runs"
+MANIFEST = "reproduce.toml"
+
+
+def shipped_behaviors() -> list[str]:
+    """Behaviors with shipped run files."""
+    return sorted(p.parent.name for p in RUNS_DIR.glob(f"*/{MANIFEST}"))
+
+
+def shipped_runs(behavior: str) -> list[Path]:
+    """The run files of ``behavior``, in the order its manifest gives."""
+    manifest = RUNS_DIR / behavior / MANIFEST
+    if not manifest.is_file():
+        raise ClaeError(f"no shipped runs for {behavior!r}; available: "
+                        f"{', '.join(shipped_behaviors()) or '(none)'}")
+    names = read_toml(manifest).get("runs")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or not names:
+        raise RunFileError(str(manifest), "runs", "expected a list of run-file stems")
+    paths = [manifest.parent / f"{name}.toml" for name in names]
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise RunFileError(str(manifest), "runs", f"no such run file: {', '.join(missing)}")
+    return paths
+
+
+def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
+    """Every shipped run of ``behavior``, checked, each into ``out/<stem>``."""
+    return [load_run_config(path, out=out / path.stem, quick=quick)
+            for path in shipped_runs(behavior)]
+
+
+def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = False,
+              progress: bool = True, echo: Echo = print) -> list[Path]:
+    """Run every shipped run of ``behavior``; the result files of all their methods."""
+    configs = load_runs(behavior, Path(out), quick)
+    results = []
+    for cfg in configs:
+        run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
+        results += [RunPaths(Path(cfg.run.out)).eval(m) for m in cfg.eval.methods]
+    return results

@@ -1,0 +1,144 @@
+"""The stages of a run, each a thin call of the stage function the SDK already has.
+
+``collect`` (:func:`~clae_sdk.collect.collect_activations`), ``sae``
+(:func:`~clae_sdk.sae.fit.fit_sae`), ``probe`` (:func:`~clae_sdk.probe.probe_dataset`),
+``steer`` (:func:`~clae_sdk.steering.build.build_steering_env` +
+:func:`~clae_sdk.steering.ppo.train_ppo`, only when a closed-loop method is evaluated) and
+one ``eval:<method>`` per method (:func:`~clae_sdk.steering.method_specs.evaluate_spec`).
+A stage is done when its ``marker`` exists (written last, atomically); a section with a
+``path`` reuses that artifact instead, which must hold the same marker.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from clae_sdk.runfile.checks import closed_loop_methods
+from clae_sdk.runfile.config import RunConfig, pick
+from clae_sdk.runfile.context import RunContext
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: its name, the section that may reuse an artifact, the run's own output
+    and the marker file inside it (``""``: the output itself) that says it is done."""
+
+    name: str
+    section: str
+    output: Callable[[RunContext], Path]
+    marker: str
+    run: Callable[[RunContext], None]
+
+    def done(self, ctx: RunContext) -> bool:
+        return (self.output(ctx) / self.marker).exists()
+
+    def reused(self, ctx: RunContext) -> Path | None:
+        return ctx.reused(self.section) if self.section != "eval" else None
+
+
+def collect(ctx: RunContext) -> None:
+    from clae_sdk.collect import CollectConfig, collect_activations
+
+    cfg = ctx.cfg
+    settings = pick(CollectConfig, cfg.collect, policy=cfg.policy.name, seed=cfg.run.seed,
+                    device=cfg.run.device, behavior=cfg.steer.behavior)
+    collect_activations(settings, progress=ctx.progress).save(ctx.paths.activations)
+
+
+def train_sae(ctx: RunContext) -> None:
+    from clae_sdk.atomic import atomic_dir
+    from clae_sdk.dataset import ActivationDataset
+    from clae_sdk.sae.fit import fit_sae, new_sae, write_sae_dir
+    from clae_sdk.sae.training import SAETrainConfig
+
+    cfg = ctx.cfg
+    data = ActivationDataset.load(ctx.activations)
+    sae = new_sae(cfg.sae.architecture, data.activations.shape[-1], cfg.sae.d_sae,
+                  cfg.sae.basis, cfg.run.seed, ctx.device)
+    history, report = fit_sae(sae, data.activations,
+                              pick(SAETrainConfig, cfg.sae, seed=cfg.run.seed),
+                              str(ctx.activations), progress=ctx.progress)
+    atomic_dir(ctx.paths.sae, lambda tmp: write_sae_dir(sae, tmp, history, report))
+
+
+def select_latents(ctx: RunContext) -> None:
+    from clae_sdk.dataset import ActivationDataset
+    from clae_sdk.probe import probe_dataset
+    from clae_sdk.sae.io import load_sae
+
+    cfg = ctx.cfg
+    result = probe_dataset(ActivationDataset.load(ctx.activations),
+                           load_sae(ctx.sae_dir, ctx.device), cfg.probe.metrics, cfg.probe.k,
+                           cfg.probe.splits, option=f"{cfg.source}: probe.metrics")
+    result.save(ctx.paths.probe)
+
+
+def train_steering(ctx: RunContext) -> None:
+    from clae_sdk.rewards import RewardWeights
+    from clae_sdk.steering.build import build_steering_env, steer_record, write_steer_record
+    from clae_sdk.steering.env import SteeringEnvConfig
+    from clae_sdk.steering.ppo import PPOConfig, train_ppo
+
+    cfg = ctx.cfg
+    run_wide = {"seed": cfg.run.seed, "device": cfg.run.device}
+    latents, option = ctx.latents()
+    env = build_steering_env(ctx.sae_dir, latents, ctx.behavior, cfg.steer.edit,
+                             cfg.policy.name, pick(SteeringEnvConfig, cfg.steer, **run_wide),
+                             pick(RewardWeights, cfg.steer), latents_option=option)
+    record = {**steer_record(env, ctx.sae_dir, cfg.steer.edit, cfg.policy.name),
+              "task_weights": dict(cfg.steer.task_weights)}
+    ctx.paths.steer.mkdir(parents=True, exist_ok=True)
+    write_steer_record(ctx.paths.steer, record, resume=ctx.resume)
+    train_ppo(env, pick(PPOConfig, cfg.steer, **run_wide), run_dir=ctx.paths.steer,
+              resume=ctx.resume, progress=ctx.progress)
+
+
+def evaluate(method: str) -> Callable[[RunContext], None]:
+    """The stage evaluating ``method`` into ``eval/<method>.json``."""
+
+    def run(ctx: RunContext) -> None:
+        from clae_sdk.atomic import atomic_write_text
+        from clae_sdk.linear_probe import ProbeTarget
+        from clae_sdk.steering.method_specs import (
+            CLOSED_LOOP_EDITS,
+            MethodSpec,
+            evaluate_spec,
+            spec_from_run,
+        )
+
+        cfg, settings = ctx.cfg, ctx.cfg.eval
+        spec = MethodSpec(method=method, policy=cfg.policy.name, alpha=settings.alpha,
+                          eta=settings.eta, linear_probe=ctx.paths.linear_probe,
+                          activations=ctx.activations, ridge=settings.ridge,
+                          probe_target=ProbeTarget.parse(settings.probe_target))
+        if method in CLOSED_LOOP_EDITS:
+            spec = spec_from_run(spec, ctx.steer_dir, ctx.behavior.name)
+        elif method == "fixed-scalar":
+            latents, option = ctx.latents()
+            spec = replace(spec, sae=ctx.sae_dir, latents=latents, latents_option=option)
+        result = evaluate_spec(spec, ctx.behavior, settings.episodes, settings.seed,
+                               settings.batch, settings.scenario, ctx.device,
+                               settings.episode_seconds, settings.num_drones,
+                               settings.sweep_episodes, progress=ctx.progress)
+        atomic_write_text(ctx.paths.eval(method), json.dumps(result, indent=2) + "\n")
+
+    return run
+
+
+def stage_plan(cfg: RunConfig) -> list[Stage]:
+    """The stages of ``cfg`` in order (``steer`` only when a closed-loop method is evaluated)."""
+    stages = [
+        Stage("collect", "collect", lambda c: c.paths.activations, "", collect),
+        Stage("sae", "sae", lambda c: c.paths.sae, "cfg.json", train_sae),
+        Stage("probe", "probe", lambda c: c.paths.probe, "", select_latents),
+    ]
+    if closed_loop_methods(cfg):
+        stages.append(Stage("steer", "steer", lambda c: c.paths.steer, "actor/config.json",
+                            train_steering))
+    for method in cfg.eval.methods:
+        stages.append(Stage(f"eval:{method}", "eval", lambda c, m=method: c.paths.eval(m), "",
+                            evaluate(method)))
+    return stages
