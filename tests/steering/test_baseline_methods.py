@@ -8,8 +8,6 @@ from clae_sdk.collect import CollectConfig, collect_activations
 from clae_sdk.errors import ClaeError
 from clae_sdk.intervention import InterventionPoint
 from clae_sdk.linear_probe import ProbeTarget, fit_dataset_probe
-from clae_sdk.plugins import get_registry
-from clae_sdk.policies.loading import load_policy_spec
 from clae_sdk.sim.core import Simulator
 from clae_sdk.steering.evaluate import evaluate_method
 from clae_sdk.steering.methods import BaseMethod, LinearProbeMethod, fixed_scalar_method
@@ -17,16 +15,6 @@ from clae_sdk.steering.sweep import choose, sweep_alpha, sweep_eta
 
 POINT = InterventionPoint("fused")
 TINY = {"episodes": 2, "batch": 2, "episode_seconds": 1.0, "progress": False}
-
-
-@pytest.fixture(scope="module")
-def policy():
-    return load_policy_spec("base")
-
-
-@pytest.fixture(scope="module")
-def velocity():
-    return get_registry().get("behaviors", "velocity")
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,11 @@ import io
 
 import pytest
 import torch
-from helpers import fused_sae
 
 from clae_sdk.edits import AffineEdit
 from clae_sdk.errors import ClaeError
 from clae_sdk.intervention import InterventionPoint
 from clae_sdk.plugins import get_registry
-from clae_sdk.policies.loading import load_policy_spec
 from clae_sdk.sae import save_sae
 from clae_sdk.sim.core import Simulator
 from clae_sdk.steering import BatchedEnv, PPOConfig, RestorableEnv, train_ppo
@@ -20,16 +18,6 @@ from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
 ENVS, DRONES = 2, 8
 LATENTS = [3, 0, 7]
 POINT = InterventionPoint("fused")
-
-
-@pytest.fixture(scope="module")
-def sae():
-    return fused_sae()
-
-
-@pytest.fixture(scope="module")
-def policy():
-    return load_policy_spec("base")
 
 
 def make_env(sae, policy, **config):

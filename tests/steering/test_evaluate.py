@@ -3,15 +3,13 @@ methods equal the base policy, behavior metrics match a hand computation."""
 
 import pytest
 import torch
-from helpers import fused_sae, identity_actor
+from helpers import identity_actor
 
 from clae_sdk.behavior import Behavior, behavior_generator, reset_behavior
 from clae_sdk.edits import AffineEdit, EditTarget
 from clae_sdk.eval import DEFAULT_SEED, evaluate_policy
 from clae_sdk.intervention import InterventionPoint
 from clae_sdk.metrics import GENERAL_METRICS
-from clae_sdk.plugins import get_registry
-from clae_sdk.policies.loading import load_policy_spec
 from clae_sdk.sim.core import Simulator
 from clae_sdk.steering import ActorCritic
 from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
@@ -22,21 +20,6 @@ from clae_sdk.steering.streaming import StreamingBehaviorMetrics
 POINT = InterventionPoint("fused")
 LATENTS = [3, 0, 7]
 TINY = {"episodes": 3, "batch": 2, "episode_seconds": 1.0, "progress": False}
-
-
-@pytest.fixture(scope="module")
-def sae():
-    return fused_sae()
-
-
-@pytest.fixture(scope="module")
-def policy():
-    return load_policy_spec("base")
-
-
-@pytest.fixture(scope="module")
-def velocity():
-    return get_registry().get("behaviors", "velocity")
 
 
 @pytest.fixture(scope="module")
