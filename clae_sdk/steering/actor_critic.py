@@ -19,10 +19,13 @@ def layer_init(layer: nn.Linear, std: float = math.sqrt(2), bias: float = 0.0) -
 
 
 class ActorCritic(nn.Module):
-    """Separate 64-64 tanh MLPs for the value and for the actor's features, and a head."""
+    """Separate 64-64 tanh MLPs for the value and for the actor's features, and a head.
+
+    ``start`` (an action in the box) sets the head's bias so that the deterministic action
+    is ``start`` at initialisation (the output weights are small)."""
 
     def __init__(self, obs_dim: int, action_low: torch.Tensor, action_high: torch.Tensor,
-                 head: str = "beta", hidden: int = 64):
+                 head: str = "beta", hidden: int = 64, start: torch.Tensor | None = None):
         super().__init__()
         self.obs_dim, self.head_name, self.hidden = int(obs_dim), head, int(hidden)
         self.critic = nn.Sequential(
@@ -35,6 +38,8 @@ class ActorCritic(nn.Module):
         low = torch.as_tensor(action_low, dtype=torch.float32).detach().cpu().flatten()
         high = torch.as_tensor(action_high, dtype=torch.float32).detach().cpu().flatten()
         self.head = make_head(head, hidden, low, high, action_dim=low.numel())
+        if start is not None:  # e.g. the identity edit: training starts at the base policy
+            self.head.start_at(start)
 
     @property
     def action_dim(self) -> int:

@@ -149,6 +149,7 @@ class SteeringEnv:
                                                      behavior, self.device)
         self.action_low, self.action_high = self.observation.low, self.observation.high
         self.identity = self.observation.identity
+        self.action_start = self.identity  # PPO starts its policy at the unedited policy
         self.num_params = form.num_params(len(self.latents))
         self.scenario = cfg.scenario or behavior.scenario
         self.sim = Simulator(cfg.num_envs, cfg.num_drones, self.scenario, noise=cfg.noise,

@@ -40,6 +40,8 @@ class BatchedEnv(Protocol):
     num_agents: int
     action_low: torch.Tensor  # [act_dim]
     action_high: torch.Tensor  # [act_dim]
+    # Optional ``action_start`` [act_dim]: the action the policy starts at (its head's
+    # deterministic action at initialisation), e.g. the identity edit.
 
     def reset(self, seed: int | None = None) -> torch.Tensor:
         """Start every agent's episode afresh; returns ``obs [A, obs_dim]``."""

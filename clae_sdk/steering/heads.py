@@ -39,7 +39,7 @@ from torch.distributions import Beta, Normal
 from clae_sdk.errors import UnknownNameError
 
 BETA_EPS = 1e-6  # stored Beta samples live in [BETA_EPS, 1 - BETA_EPS]
-BETA_LOGIT_LIMIT = -math.log(1e-6)  # logits are clamped to +-13.8 before softplus (RLlib)
+BETA_LOGIT_LIMIT = 30.0  # logits are clamped to +-30 before softplus (linear there)
 LOG2 = math.log(2.0)
 
 
@@ -165,6 +165,14 @@ class TanhGaussianDistribution(GaussianDistribution):
         return self._scale(torch.tanh(u))
 
 
+START_MARGIN = 0.02  # a start action is kept this far inside the unit box
+START_CONCENTRATION = 1.2  # the smaller Beta parameter of a start distribution
+
+
+def _softplus_inverse(y: torch.Tensor) -> torch.Tensor:
+    return torch.log(torch.expm1(y))
+
+
 def _small_linear(in_features: int, out_features: int) -> nn.Linear:
     """Orthogonal weights with gain 0.01 and zero bias (CleanRL's policy output layer)."""
     layer = nn.Linear(in_features, out_features)
@@ -188,6 +196,17 @@ class ActionHead(nn.Module):
     def forward(self, features: torch.Tensor) -> BoxDistribution:  # pragma: no cover
         raise NotImplementedError
 
+    def unit(self, action: torch.Tensor) -> torch.Tensor:
+        """``action`` in the box as unit-box coordinates, kept off the bounds."""
+        u = (torch.as_tensor(action, dtype=torch.float32).flatten() - self.low) \
+            / (self.high - self.low)
+        return u.clamp(START_MARGIN, 1.0 - START_MARGIN)
+
+    @torch.no_grad()
+    def start_at(self, action: torch.Tensor) -> None:  # pragma: no cover
+        """Set the output bias so the deterministic action starts at ``action``."""
+        raise NotImplementedError
+
 
 class BetaHead(ActionHead):
     """``alpha = softplus(a) + 1``, ``beta = softplus(b) + 1`` from clamped logits.
@@ -201,6 +220,16 @@ class BetaHead(ActionHead):
     def forward(self, features: torch.Tensor) -> BetaDistribution:
         a, b = self.logits(features).clamp(-BETA_LOGIT_LIMIT, BETA_LOGIT_LIMIT).chunk(2, -1)
         return BetaDistribution(F.softplus(a) + 1.0, F.softplus(b) + 1.0, self.low, self.high)
+
+    @torch.no_grad()
+    def start_at(self, action: torch.Tensor) -> None:
+        """Mean ``alpha / (alpha + beta)`` at ``action``; the smaller of the two is 1.2."""
+        u = self.unit(action)
+        small = torch.full_like(u, START_CONCENTRATION)
+        alpha = torch.where(u < 0.5, small, small * u / (1 - u))
+        beta = torch.where(u < 0.5, small * (1 - u) / u, small)
+        self.logits.bias.copy_(torch.cat([_softplus_inverse(alpha - 1),
+                                          _softplus_inverse(beta - 1)]))
 
 
 class GaussianHead(ActionHead):
@@ -217,11 +246,21 @@ class GaussianHead(ActionHead):
         mean = self.mean(features)
         return self.distribution(mean, self.log_std.expand_as(mean), self.low, self.high)
 
+    @torch.no_grad()
+    def start_at(self, action: torch.Tensor) -> None:
+        """Mean at ``action`` (in the head's [-1, 1] coordinates)."""
+        self.mean.bias.copy_(2 * self.unit(action) - 1)
+
 
 class TanhGaussianHead(GaussianHead):
     """The Gaussian head squashed by ``tanh`` into the box."""
 
     distribution = TanhGaussianDistribution
+
+    @torch.no_grad()
+    def start_at(self, action: torch.Tensor) -> None:
+        """Pre-tanh mean at ``atanh`` of ``action``."""
+        self.mean.bias.copy_(torch.atanh(2 * self.unit(action) - 1))
 
 
 HEADS: dict[str, type[ActionHead]] = {

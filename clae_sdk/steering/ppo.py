@@ -172,7 +172,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
 
     torch.manual_seed(cfg.seed)
     model = ActorCritic(env.obs_dim, env.action_low, env.action_high, cfg.head,
-                        cfg.hidden).to(device)
+                        cfg.hidden, start=getattr(env, "action_start", None)).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, eps=1e-5)
     restorable = hasattr(env, "state_dict") and hasattr(env, "load_state_dict")
     history: list[dict[str, float]] = []

@@ -6,6 +6,7 @@ from torch.distributions import Beta, Normal, TransformedDistribution
 from torch.distributions.transforms import TanhTransform
 
 from clae_sdk.errors import UnknownNameError
+from clae_sdk.steering.actor_critic import ActorCritic
 from clae_sdk.steering.heads import (
     BETA_EPS,
     HEADS,
@@ -125,3 +126,16 @@ def test_tanh_log_prob_finite_for_huge_z_and_matches_reference():
 def test_unknown_head_lists_the_known_ones():
     with pytest.raises(UnknownNameError, match="beta, gaussian, gaussian_tanh"):
         make_head("cauchy", 4, LOW, HIGH)
+
+
+@pytest.mark.parametrize("name", sorted(HEADS))
+def test_a_head_can_start_at_a_given_action(name):
+    low, high = torch.tensor([0.5, 0.5, -0.1, -0.1]), torch.tensor([10.0, 10.0, 0.1, 0.1])
+    identity = torch.tensor([1.0, 1.0, 0.0, 0.0])
+    model = ActorCritic(6, low, high, name, hidden=16, start=identity)
+    actions = model.act(torch.randn(32, 6))
+    assert (((actions - identity) / (high - low)).abs() < 0.01).all()
+    samples = model.distribution(torch.randn(512, 6))
+    spread = samples.to_action(samples.sample())
+    assert (spread.std(0) > 0).all()  # still explores
+    assert ((spread >= low) & (spread <= high)).all()
