@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -31,8 +32,6 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 def atomic_dir(path: str | Path, fill: Callable[[Path], None]) -> Path:
     """Call ``fill(tmp_dir)`` on a fresh directory beside ``path``, then rename it into
     place; a directory already at ``path`` (e.g. a partial earlier attempt) is replaced."""
-    import shutil
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))

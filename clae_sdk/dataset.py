@@ -16,6 +16,7 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 
+from clae_sdk.atomic import atomic_write
 from clae_sdk.errors import ClaeError
 
 REQUIRED = ("activations", "traj_id")
@@ -37,15 +38,12 @@ class ActivationDataset:
                 raise ClaeError(f"column {name!r} has {value.shape[0]} rows, activations {n}")
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Write the dataset atomically (a temporary file renamed over ``path``)."""
         tensors = {"activations": self.activations, "traj_id": self.traj_id}
         tensors.update({f"column.{k}": v for k, v in self.columns.items()})
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        save_file({k: v.contiguous().cpu() for k, v in tensors.items()}, str(tmp),
-                  metadata={"clae": json.dumps(self.metadata)})
-        tmp.replace(path)
-        return path
+        tensors = {k: v.contiguous().cpu() for k, v in tensors.items()}
+        meta = {"clae": json.dumps(self.metadata)}
+        return atomic_write(path, lambda tmp: save_file(tensors, str(tmp), metadata=meta))
 
     @classmethod
     def load(cls, path: str | Path) -> ActivationDataset:

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
-from importlib import resources
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from clae_sdk.policies.checkpoint import SHIPPED_DIR
 from clae_sdk.policies.dagger import BaseTrainConfig
 
 app = typer.Typer(help="Train the frozen base policy.", no_args_is_help=True)
 _DEFAULTS = BaseTrainConfig()
-SHIPPED = Path(str(resources.files("clae_sdk"))) / "artifacts" / "base_policy"
 
 
 @app.command()
@@ -48,8 +47,8 @@ def train(
     history = train_base_policy(out, cfg, resume=resume)
     plot_training(history, out / "training_curves.png")
     if ship:
-        shutil.copytree(out / "policy", SHIPPED, dirs_exist_ok=True)
-        print(f"shipped as {SHIPPED}")
+        shutil.copytree(out / "policy", SHIPPED_DIR, dirs_exist_ok=True)
+        print(f"shipped as {SHIPPED_DIR}")
     last = history[-1]
     print(f"saved {out / 'policy'}: CF {last['collision_free_rate']:.3f} "
           f"SR {last['success_rate']:.3f} on {cfg.eval_episodes} evaluation episodes")

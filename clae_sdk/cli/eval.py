@@ -183,11 +183,10 @@ def _evaluate_method(spec, behavior: str, scenario: str | None, sweep_episodes: 
         result = evaluate_spec(spec, item, episodes, seed, batch, scenario, torch_device,
                                seconds, sweep_episodes=sweep_episodes, progress=not as_json,
                                telemetry=stream)
-    text = json.dumps(result)
     if out is not None:
         atomic_write_text(out, json.dumps(result, indent=2) + "\n")
     if as_json:
-        print(text)
+        print(json.dumps(result))
         return
     title = f"{spec.method} on {behavior}/{scenario} ({episodes} deterministic episodes)"
     _print_metrics(title, {k: v for k, v in result.items() if k not in RESULT_FIELDS})

@@ -19,12 +19,12 @@ from rich.live import Live
 from rich.table import Table
 
 from clae_sdk.errors import ClaeError
-from clae_sdk.telemetry.keys import check_run
 from clae_sdk.telemetry.options import (
     ConnectOption,
     ListenOption,
     ScoutingOption,
     ZenohConfigOption,
+    check_run_option,
     zenoh_options,
 )
 from clae_sdk.telemetry.session import listening_endpoints
@@ -44,10 +44,7 @@ EnvOption = Annotated[int, typer.Option("--env", min=0, help="Env index to show.
 def _subscriber(run: str, config: Path | None, connect: list[str] | None,
                 listen: list[str] | None, scouting: bool) -> Iterator[TelemetrySubscriber]:
     """A subscriber on a fresh session; prints the endpoints it listens on (port 0 resolved)."""
-    try:
-        check_run(run, wildcard=True)
-    except ValueError as exc:
-        raise ClaeError(f"--run: {exc}") from None
+    check_run_option(run, wildcard=True)
     options = zenoh_options(config, connect, listen, scouting)
     sub = TelemetrySubscriber.open(options, run, queue_size=0)  # callbacks only
     try:
@@ -174,10 +171,7 @@ def replay(
     if not file.is_file():
         raise ClaeError(f"{file}: no such recording")
     if run is not None:
-        try:
-            check_run(run)
-        except ValueError as exc:
-            raise ClaeError(f"--run: {exc}") from None
+        check_run_option(run)
     session = zenoh_options(zenoh_config, connect, listen, scouting).open()
     try:
         count = replay_messages(session, read_recording(file), speed=speed, run=run, delay=delay)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,8 @@ from clae_sdk.policies.base import freeze
 WEIGHTS_FILE = "policy.safetensors"
 CONFIG_FILE = "config.json"
 ARCHITECTURE = "attention_nav"
+# the checkpoint the ``base`` policy loads and ``clae base train --ship`` replaces
+SHIPPED_DIR = Path(str(resources.files("clae_sdk"))) / "artifacts" / "base_policy"
 
 
 def save_policy(model: AttentionNavPolicy, path: str | Path,

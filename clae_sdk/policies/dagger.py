@@ -28,6 +28,7 @@ from clae_sdk.policies.checkpoint import save_policy
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.progress import progress_bar
 from clae_sdk.sim.core import Simulator
+from clae_sdk.sim.params import SimConfig
 
 SDF_CENTER = 35  # observation index of the SDF at the robot's own position
 NEIGHBOR = slice(19, 22)  # observation indices of the nearest neighbor's relative position
@@ -114,6 +115,10 @@ def fit(student: AttentionNavPolicy, opt: torch.optim.Optimizer, data: dict[str,
     return float(loss_sum / max(batches, 1))
 
 
+def _shard_path(run: Path, iteration: int) -> Path:
+    return run / "data" / f"iter_{iteration:03d}.safetensors"
+
+
 def _lr(cfg: BaseTrainConfig, iteration: int) -> float:
     frac = iteration / max(cfg.iterations - 1, 1)
     return cfg.lr * (cfg.lr_final / cfg.lr) ** frac
@@ -138,18 +143,19 @@ def train_base_policy(run_dir: str | Path, cfg: BaseTrainConfig, resume: bool = 
         history, start = state["history"], state["iteration"] + 1
     atomic_write_text(run / "train_config.json",
                       json.dumps(dataclasses.asdict(cfg), indent=2) + "\n")
-    expert = ExpertPilot()
-    steps = round(cfg.episode_seconds / 0.01)
+    expert = ExpertPilot().to(cfg.device)
+    steps = SimConfig(episode_seconds=cfg.episode_seconds).episode_steps
+    # the dataset so far: earlier iterations' shards from disk, then each new one in memory
+    shards = [load_file(str(_shard_path(run, i)))
+              for i in range(start if start < cfg.iterations else 0)]
     with progress_bar(progress) as bar:
         task = bar.add_task("train base policy", total=cfg.iterations * steps,
                             completed=start * steps, info="")
         for it in range(start, cfg.iterations):
             student.eval()
             shard = collect(student, expert, cfg, it, bar, task)
-            atomic_write(run / "data" / f"iter_{it:03d}.safetensors",
-                         lambda tmp, s=shard: save_file(s, str(tmp)))
-            shards = [load_file(str(run / "data" / f"iter_{i:03d}.safetensors"))
-                      for i in range(it + 1)]
+            atomic_write(_shard_path(run, it), lambda tmp, s=shard: save_file(s, str(tmp)))
+            shards.append(shard)
             data = {k: torch.cat([s[k] for s in shards]) for k in ("obs", "action")}
             if it == 0:
                 student.set_normalization(data["obs"])

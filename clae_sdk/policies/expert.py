@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+from torch import nn
 
 from clae_sdk.sim.params import CrazyflieParams
 
@@ -45,17 +46,23 @@ def _normalize(v: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
     return v / v.norm(dim=-1, keepdim=True).clamp_min(eps)
 
 
-class ExpertPilot:
+class ExpertPilot(nn.Module):
     """``actions = expert(obs)`` for observations of any leading shape (``... x 40``)."""
 
     def __init__(self, cfg: ExpertConfig = ExpertConfig(), params: CrazyflieParams | None = None):
+        super().__init__()
         self.cfg = cfg
         self.params = params or CrazyflieParams()
         p = self.params
         rows = [[1.0] * 4]
         rows += [[y for x, y in p.motor_xy], [-x for x, y in p.motor_xy],
                  [p.torque_to_thrust * c for c in p.prop_ccw]]
-        self.mixer_inv = torch.linalg.inv(torch.tensor(rows, dtype=torch.float64)).float()
+        # constants as buffers, so ``.to(device)`` moves them with the module
+        self.register_buffer("mixer_inv",
+                             torch.linalg.inv(torch.tensor(rows, dtype=torch.float64)).float())
+        self.register_buffer("_tan_max_tilt", torch.tan(torch.tensor(cfg.max_tilt)))
+        self.register_buffer("_rate_mask", torch.tensor([1.0, 1.0, 0.0]))  # no yaw-rate command
+        self.register_buffer("_inertia", torch.tensor(p.inertia))
 
     def desired_velocity(self, obs: torch.Tensor) -> torch.Tensor:
         """The velocity field at the robot (``... x 3``)."""
@@ -102,7 +109,7 @@ class ExpertPilot:
         dp = obs[..., 19 + 6 * k: 22 + 6 * k]
         return -_normalize(dp), dp.norm(dim=-1, keepdim=True)
 
-    def __call__(self, obs: torch.Tensor) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
         c, p = self.cfg, self.params
         vel = obs[..., 3:6]
         rot = obs[..., 6:15].unflatten(-1, (3, 3))
@@ -114,15 +121,15 @@ class ExpertPilot:
         acc_z = acc[..., 2:3].clamp(-c.max_acc_z, c.max_acc_z)
         force = torch.cat([acc_xy, acc_z + p.gravity], -1)
         horiz = force[..., :2].norm(dim=-1, keepdim=True)
-        limit = force[..., 2:3].clamp_min(0.5 * p.gravity) * torch.tan(torch.tensor(c.max_tilt))
+        limit = force[..., 2:3].clamp_min(0.5 * p.gravity) * self._tan_max_tilt
         force = torch.cat([force[..., :2] * (limit / horiz.clamp_min(limit)),
                            force[..., 2:3].clamp_min(0.5 * p.gravity)], -1) * p.mass
         b3 = rot[..., :, 2]
         thrust = (force * b3).sum(-1, keepdim=True).clamp_min(0.0)
         err_world = torch.linalg.cross(b3, _normalize(force), dim=-1)
         err_body = (rot.transpose(-1, -2) @ err_world.unsqueeze(-1)).squeeze(-1)
-        omega_des = c.att_gain * err_body * torch.tensor([1.0, 1.0, 0.0])
-        inertia = torch.tensor(p.inertia)
+        omega_des = c.att_gain * err_body * self._rate_mask
+        inertia = self._inertia
         torque = inertia * c.rate_gain * (omega_des - omega)
         torque = torque + torch.linalg.cross(omega, inertia * omega, dim=-1)
         wrench = torch.cat([thrust, torque], -1)

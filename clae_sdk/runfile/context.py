@@ -28,50 +28,35 @@ from clae_sdk.runfile.checks import run_path
 from clae_sdk.runfile.config import RunConfig
 
 
+def _file(name: str) -> property:
+    """A property: ``root / name``."""
+    return property(lambda self: self.root / name, doc=f"``root / {name!r}``")
+
+
 @dataclass(frozen=True)
 class RunPaths:
     """The files of run directory ``root``."""
 
     root: Path
 
-    @property
-    def config(self) -> Path:
-        return self.root / "config.toml"
-
-    @property
-    def activations(self) -> Path:
-        return self.root / "activations.safetensors"
-
-    @property
-    def sae(self) -> Path:
-        return self.root / "sae"
-
-    @property
-    def probe(self) -> Path:
-        return self.root / "probe.json"
-
-    @property
-    def steer(self) -> Path:
-        return self.root / "steer"
-
-    @property
-    def linear_probe(self) -> Path:
-        return self.root / "linear_probe"
+    config = _file("config.toml")
+    activations = _file("activations.safetensors")
+    sae = _file("sae")
+    probe = _file("probe.json")
+    steer = _file("steer")
+    linear_probe = _file("linear_probe")
+    plots = _file("plots")
+    stages = _file("stages.json")
+    metrics = _file("metrics.json")
 
     def eval(self, method: str) -> Path:
         return self.root / "eval" / f"{method}.json"
 
-    @property
-    def plots(self) -> Path:
-        return self.root / "plots"
 
-    @property
-    def stages(self) -> Path:
-        return self.root / "stages.json"
-
-    @property
-    def metrics(self) -> Path:
-        return self.root / "metrics.json"
+def _reusable(section: str, own: str) -> property:
+    """A property: the artifact ``[section] path`` names, else the run's own ``own``."""
+    return property(lambda self: self.reused(section) or getattr(self.paths, own),
+                    doc=f"``[{section}] path``, else ``paths.{own}``")
 
 
 @dataclass
@@ -106,21 +91,10 @@ class RunContext:
         given = self.cfg.section(section).path
         return run_path(self.cfg, given) if given is not None else None
 
-    @property
-    def activations(self) -> Path:
-        return self.reused("collect") or self.paths.activations
-
-    @property
-    def sae_dir(self) -> Path:
-        return self.reused("sae") or self.paths.sae
-
-    @property
-    def probe_file(self) -> Path:
-        return self.reused("probe") or self.paths.probe
-
-    @property
-    def steer_dir(self) -> Path:
-        return self.reused("steer") or self.paths.steer
+    activations = _reusable("collect", "activations")
+    sae_dir = _reusable("sae", "sae")
+    probe_file = _reusable("probe", "probe")
+    steer_dir = _reusable("steer", "steer")
 
     def latents(self) -> tuple[list[int], str]:
         """The latents to steer (``steer.latents`` or the probe's) and where they came from."""

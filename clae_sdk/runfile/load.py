@@ -47,6 +47,12 @@ def _tables(raw: dict[str, Any], source: str) -> dict[str, dict[str, Any]]:
     return {name: dict(raw.get(name, {})) for name in SECTIONS}
 
 
+def dynamic_fields(behavior: Any, architecture: str) -> dict[str, list[FieldSpec]]:
+    """The fields of SAE basis ``architecture`` and ``behavior``'s task weights, by
+    dynamic-dict name."""
+    return {"basis": basis_fields(architecture), "task_weights": task_weight_fields(behavior)}
+
+
 def _registered(source: str, section: str, name: str, kind: str, value: Any
                 ) -> tuple[Any, str]:
     """A field the other fields depend on (``steer.behavior``, ``sae.architecture``),
@@ -116,7 +122,7 @@ def build_run_config(raw: dict[str, Any], source: str, out: str | Path | None = 
                                           tables["steer"].get("behavior"))
     _, architecture = _registered(source, "sae", "architecture", "sae_bases",
                                   tables["sae"].get("architecture"))
-    dynamic = {"basis": basis_fields(architecture), "task_weights": task_weight_fields(behavior)}
+    dynamic = dynamic_fields(behavior, architecture)
     values = {name: _section_values(source, spec, tables[name], dynamic.get(spec.dynamic, []))
               for name, spec in SECTIONS.items()}
     values["steer"]["behavior"], values["sae"]["architecture"] = behavior_name, architecture

@@ -6,27 +6,20 @@ The text loads back to the same config, and printing that again gives the same t
 from __future__ import annotations
 
 from clae_sdk.runfile.config import RunConfig
-from clae_sdk.runfile.fields import FieldSpec
-from clae_sdk.runfile.schema import SECTIONS, basis_fields
+from clae_sdk.runfile.schema import SECTIONS
 from clae_sdk.runfile.toml_writer import dump_tables
 
 HEADER = ("clae run file, fully resolved: every field with its value or default.\n"
           "Relative 'path' values start from the run directory ([run] out).")
 
 
-def dynamic_fields(cfg: RunConfig) -> dict[str, list[FieldSpec]]:
-    """The fields of the chosen SAE basis and behavior, by dynamic-dict name."""
-    from clae_sdk.plugins import get_registry
-    from clae_sdk.runfile.task_weights import task_weight_fields
-
-    behavior = get_registry().get("behaviors", cfg.steer.behavior)
-    return {"basis": basis_fields(cfg.sae.architecture),
-            "task_weights": task_weight_fields(behavior)}
-
-
 def field_help(cfg: RunConfig) -> dict[str, dict[str, str]]:
     """``{section: {field: help}}`` of every field, the dynamic ones included."""
-    dynamic = dynamic_fields(cfg)
+    from clae_sdk.plugins import get_registry
+    from clae_sdk.runfile.load import dynamic_fields
+
+    behavior = get_registry().get("behaviors", cfg.steer.behavior)
+    dynamic = dynamic_fields(behavior, cfg.sae.architecture)
     out = {}
     for name, spec in SECTIONS.items():
         fields = [*spec.fields, *dynamic.get(spec.dynamic, [])]

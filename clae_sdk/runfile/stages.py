@@ -23,8 +23,9 @@ from clae_sdk.runfile.context import RunContext
 
 @dataclass(frozen=True)
 class Stage:
-    """One stage: its name, the section that may reuse an artifact, the run's own output
-    and the marker file inside it (``""``: the output itself) that says it is done."""
+    """One stage: its name, the section that may reuse an artifact (``""``: none), the
+    run's own output and the marker file inside it (``""``: the output itself) that says
+    it is done."""
 
     name: str
     section: str
@@ -36,7 +37,7 @@ class Stage:
         return (self.output(ctx) / self.marker).exists()
 
     def reused(self, ctx: RunContext) -> Path | None:
-        return ctx.reused(self.section) if self.section != "eval" else None
+        return ctx.reused(self.section) if self.section else None
 
 
 def collect(ctx: RunContext) -> None:
@@ -139,6 +140,6 @@ def stage_plan(cfg: RunConfig) -> list[Stage]:
         stages.append(Stage("steer", "steer", lambda c: c.paths.steer, "actor/config.json",
                             train_steering))
     for method in cfg.eval.methods:
-        stages.append(Stage(f"eval:{method}", "eval", lambda c, m=method: c.paths.eval(m), "",
+        stages.append(Stage(f"eval:{method}", "", lambda c, m=method: c.paths.eval(m), "",
                             evaluate(method)))
     return stages

@@ -144,9 +144,9 @@ class SteeringEnv:
         self.weights = weights or RewardWeights()
         self.sae = sae.to(self.device)
         self.target = EditTarget(self.sae, latents, cfg.splice)
-        self.latents = self.target.latents.to(self.device)
         self.observation = SteeringObservation.build(self.policy, point, form, self.target,
                                                      behavior, self.device)
+        self.latents = self.observation.latents
         self.action_low, self.action_high = self.observation.low, self.observation.high
         self.identity = self.observation.identity
         self.action_start = self.identity  # PPO starts its policy at the unedited policy
@@ -166,6 +166,11 @@ class SteeringEnv:
         self.tick = 0
         self.params = self.observation.initial_params(cfg.num_envs, cfg.num_drones)
         self.episode_return = torch.zeros(self.num_agents, device=self.device)
+        # step's constant outputs, made once: ``info["truncated"]`` by ``done`` (read-only
+        # expanded views) and the empty ``info["episodic_return"]`` of the other steps
+        self._truncated = tuple(torch.tensor(flag, device=self.device).expand(self.num_agents)
+                                for flag in (False, True))
+        self._no_returns = self.episode_return[:0].clone()
         self._start_episode()
 
     @property
@@ -203,27 +208,21 @@ class SteeringEnv:
         self.params = self.observation.next_params(params)
         self.episode_return += reward
         done = self.tick >= self.episode_steps
-        info: dict[str, Any] = {
-            "truncated": torch.full((self.num_agents,), done, device=self.device),
-            "episodic_return": self.episode_return[:0].clone(),
-            "collisions": collisions.reshape(self.num_agents),
-        }
+        truncated = self._truncated[done]
+        info: dict[str, Any] = {"truncated": truncated, "episodic_return": self._no_returns,
+                                "collisions": collisions.reshape(self.num_agents)}
         if done:
             info["final_obs"] = self.observe()
             info["episodic_return"] = self.episode_return.clone()
             self.sim.reset()
             self._start_episode()
-        return self.observe(), reward, info["truncated"].clone(), info
+        return self.observe(), reward, truncated.clone(), info
 
     # ------------------------------------------------------------------- pieces
     def steer_step(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
         """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
         ``params [E, N, P]`` (also for deterministic evaluation of a steering policy)."""
         return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
-
-    def latent_features(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[E, N, k]`` selected latents ``E(F(o))[S]`` of the unedited activation."""
-        return self.observation.latent_features(obs)
 
     @torch.no_grad()
     def observe(self) -> torch.Tensor:

@@ -235,7 +235,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
                     else:
                         ended[0] += (ep_return * done).sum()
                         ended[1] += done.sum()
-                    ep_return = torch.where(done, torch.zeros_like(ep_return), ep_return)
+                    ep_return.masked_fill_(done, 0.0)
                     if "truncated" in info:  # time limit: bootstrap with the value of s_final
                         cut = info["truncated"].to(device, torch.bool).reshape(agents) & done
                         final = info.get("final_obs")

@@ -13,7 +13,7 @@ import atexit
 import threading
 import weakref
 from collections.abc import Callable, Iterable
-from typing import Protocol, TypeVar
+from typing import Any, Protocol, TypeVar
 
 T = TypeVar("T")
 
@@ -48,6 +48,24 @@ def close_at_exit(entity: Closeable) -> None:
 def forget(entity: Closeable) -> None:
     """``entity`` was closed: nothing to do for it at exit."""
     _open.discard(entity)
+
+
+def release(owner: Closeable, entities: Iterable[Any], threads: Iterable[threading.Thread] = (),
+            session: Any = None, join_timeout: float = 2.0) -> None:
+    """Close ``owner``'s zenoh side: undeclare ``entities`` (some may be gone with their
+    session already), join its drain ``threads`` (unless called from one), close ``session``
+    if given (the one it owns) and :func:`forget` it."""
+    for entity in entities:
+        try:
+            entity.undeclare()
+        except Exception:  # already gone with its session
+            pass
+    for thread in threads:
+        if thread is not threading.current_thread():
+            thread.join(timeout=join_timeout)
+    if session is not None:
+        session.close()
+    forget(owner)
 
 
 @atexit.register

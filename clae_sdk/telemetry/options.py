@@ -49,6 +49,15 @@ def zenoh_options(config: Path | None, connect: list[str] | None, listen: list[s
                         listen=list(listen or []), scouting=scouting)
 
 
+def check_run_option(run: str, wildcard: bool = False) -> str:
+    """``run`` if it is a valid ``--run`` value (``*`` allowed with ``wildcard``), else a
+    ``ClaeError`` naming the flag."""
+    try:
+        return check_run(run, wildcard=wildcard)
+    except ValueError as exc:
+        raise ClaeError(f"--run: {exc}") from None
+
+
 @dataclass
 class TelemetryOptions:
     """What the telemetry flags of a command asked for."""
@@ -66,10 +75,7 @@ def build_publisher(options: TelemetryOptions,
     the flag on a bad run name, encoding, rate, zenoh config file or endpoint."""
     if not options.enabled:
         return None
-    try:
-        check_run(options.run)
-    except ValueError as exc:
-        raise ClaeError(f"--run: {exc}") from None
+    check_run_option(options.run)
     if options.encoding not in ENCODINGS:
         raise ClaeError(f"--telemetry-encoding {options.encoding!r}: use one of "
                         f"{', '.join(ENCODINGS)}")

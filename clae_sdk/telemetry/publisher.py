@@ -24,7 +24,7 @@ import numpy as np
 import zenoh
 
 from clae_sdk.telemetry import keys
-from clae_sdk.telemetry.drain import close_at_exit, forget
+from clae_sdk.telemetry.drain import close_at_exit, release
 from clae_sdk.telemetry.retained import RetainedReplies
 from clae_sdk.telemetry.schema import (
     EDITS,
@@ -185,14 +185,8 @@ class TelemetryPublisher:
         self._sender.join(timeout=timeout)
         self._world.close()
         self._config.close()
-        for entity in (*self._tokens, *self._publishers.values()):
-            try:
-                entity.undeclare()
-            except Exception:  # already gone with its session
-                pass
-        if self._owns_session:
-            self._session.close()
-        forget(self)
+        release(self, (*self._tokens, *self._publishers.values()),
+                session=self._session if self._owns_session else None)
 
     def __enter__(self) -> TelemetryPublisher:
         return self

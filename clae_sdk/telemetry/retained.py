@@ -6,7 +6,7 @@ import threading
 
 import zenoh
 
-from clae_sdk.telemetry.drain import close_at_exit, drain, forget
+from clae_sdk.telemetry.drain import close_at_exit, drain, release
 
 
 class RetainedReplies:
@@ -38,9 +38,4 @@ class RetainedReplies:
 
     def close(self) -> None:
         """Stop answering."""
-        try:
-            self._queryable.undeclare()
-        except Exception:  # already gone with its session
-            pass
-        self._thread.join(timeout=1.0)
-        forget(self)
+        release(self, (self._queryable,), (self._thread,), join_timeout=1.0)

@@ -14,7 +14,7 @@ from typing import Any
 import zenoh
 
 from clae_sdk.telemetry import keys
-from clae_sdk.telemetry.drain import close_at_exit, drain, forget
+from clae_sdk.telemetry.drain import close_at_exit, drain, release
 from clae_sdk.telemetry.schema import SchemaError, decode
 from clae_sdk.telemetry.session import ZenohOptions
 
@@ -165,17 +165,8 @@ class TelemetrySubscriber:
         if self._closed.is_set():
             return
         self._closed.set()
-        for entity in (self._data, self._alive):
-            try:
-                entity.undeclare()
-            except Exception:  # already gone with its session
-                pass
-        for thread in self._threads:
-            if thread is not threading.current_thread():
-                thread.join(timeout=2.0)
-        if self._owns_session:
-            self._session.close()
-        forget(self)
+        release(self, (self._data, self._alive), self._threads,
+                self._session if self._owns_session else None)
 
     def __enter__(self) -> TelemetrySubscriber:
         return self

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from importlib import resources
-
 import torch
 from torch import nn
 
@@ -20,13 +18,12 @@ class ShippedBasePolicy(Policy):
     intervention_point = "fused"
 
     def load(self, device: str | torch.device = "cpu") -> nn.Module:
-        from clae_sdk.policies.checkpoint import load_policy
+        from clae_sdk.policies.checkpoint import CONFIG_FILE, SHIPPED_DIR, load_policy
 
-        path = resources.files("clae_sdk") / "artifacts" / "base_policy"
-        if not (path / "config.json").is_file():
-            raise ClaeError(f"no shipped base policy in {path}; train one with "
+        if not (SHIPPED_DIR / CONFIG_FILE).is_file():
+            raise ClaeError(f"no shipped base policy in {SHIPPED_DIR}; train one with "
                             "'clae base train --ship' or pass a checkpoint directory")
-        return load_policy(path, device)
+        return load_policy(SHIPPED_DIR, device)
 
 
 class ExpertPolicy(Policy):

@@ -10,7 +10,6 @@ import torch
 
 from clae_sdk.interfaces import Behavior
 from clae_velocity.cbf import CBFConfig
-from clae_velocity.minsnap import MinSnapTrajectory
 from clae_velocity.reference import ReferenceConfig, ReferencePlan, plan_world, reference_velocity
 from clae_velocity.tracking import VelocityTracking
 
@@ -55,13 +54,7 @@ class VelocityContext:
         def put(old: torch.Tensor, new: torch.Tensor) -> torch.Tensor:
             return old.index_copy(0, ids, new.to(old.device, old.dtype))
 
-        old, traj = self.plan, self.plan.trajectory
-        trajectory = MinSnapTrajectory(put(traj.coeffs, fresh.trajectory.coeffs),
-                                       put(traj.knot_times, fresh.trajectory.knot_times),
-                                       put(traj.end, fresh.trajectory.end))
-        merged = ReferencePlan(trajectory, put(old.waypoints, fresh.waypoints),
-                               put(old.speed, fresh.speed))
-        return VelocityContext(merged, self.reference, self.cbf)
+        return VelocityContext(self.plan.map(put, fresh), self.reference, self.cbf)
 
 
 class VelocityBehavior(Behavior):

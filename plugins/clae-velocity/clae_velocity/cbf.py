@@ -40,6 +40,8 @@ from dataclasses import dataclass
 
 import torch
 
+from clae_sdk.sim.params import SimConfig
+
 _EPS = 1e-9
 
 
@@ -47,16 +49,18 @@ _EPS = 1e-9
 class CBFConfig:
     """Margins, gains and solver settings of the filter (SI units).
 
-    ``robot_radius`` (r_d) is added to the cylinder radius: drone arm 0.046 m plus 0.054 m of
-    tracking margin, which leaves a 0.2 m wide corridor through the 0.4 m gaps.
+    ``robot_radius`` (r_d) is added to the cylinder radius: drone arm
+    (:attr:`~clae_sdk.sim.params.CrazyflieParams.arm`, 0.046 m) plus 0.054 m of tracking
+    margin, which leaves a 0.2 m wide corridor through the 0.4 m gaps. The room is the
+    simulator's (:class:`~clae_sdk.sim.params.SimConfig`).
     """
 
     robot_radius: float = 0.1
     gamma_obstacle: float = 2.0
     safety_distance: float = 0.25
     gamma_robot: float = 2.0
-    room_low: tuple[float, float, float] = (-5.0, -5.0, 0.0)
-    room_high: tuple[float, float, float] = (5.0, 5.0, 10.0)
+    room_low: tuple[float, float, float] = SimConfig.room_low
+    room_high: tuple[float, float, float] = SimConfig.room_high
     wall_margin: float = 0.3
     floor_margin: float = 0.5
     gamma_wall: float = 1.0

@@ -85,10 +85,14 @@ class MinSnapTrajectory:
         ``t`` is clamped to [0, end_time]; at and after the end the position is the final
         waypoint and every derivative is 0.
         """
+        return self.derivatives(t, (order,))[0]
+
+    def derivatives(self, t: torch.Tensor, orders: tuple[int, ...]) -> list[torch.Tensor]:
+        """:meth:`derivative` for each of ``orders``, locating the segments once."""
         shape = self.knot_times.shape[:-1]
         t = torch.as_tensor(t, dtype=self.knot_times.dtype, device=self.knot_times.device)
         t = t.expand(shape)
-        after = t >= self.end_time
+        after = (t >= self.end_time).unsqueeze(-1)
         t = torch.minimum(t.clamp_min(0.0), self.end_time)
         interior = self.knot_times[..., 1:-1]
         seg = (t.unsqueeze(-1) >= interior).sum(-1, keepdim=True)  # [..., 1]
@@ -97,13 +101,15 @@ class MinSnapTrajectory:
         index = seg[..., None, None].expand(*shape, 1, COEFFS, self.coeffs.shape[-1])
         c = self.coeffs.gather(-3, index).squeeze(-3)  # [..., 8, D]
         tau = ((t - start) / dur).unsqueeze(-1)
-        value = torch.zeros_like(c[..., 0, :])
-        for k in range(COEFFS - 1, order - 1, -1):  # Horner on the differentiated polynomial
-            value = value * tau + _falling(k, order) * c[..., k, :]
-        value = value / dur.unsqueeze(-1) ** order
-        if order == 0:
-            return torch.where(after.unsqueeze(-1), self.end.to(value.dtype), value)
-        return torch.where(after.unsqueeze(-1), torch.zeros_like(value), value)
+        out = []
+        for order in orders:
+            value = torch.zeros_like(c[..., 0, :])
+            for k in range(COEFFS - 1, order - 1, -1):  # Horner on the differentiated polynomial
+                value = value * tau + _falling(k, order) * c[..., k, :]
+            value = value / dur.unsqueeze(-1) ** order
+            final = self.end.to(value.dtype) if order == 0 else torch.zeros_like(value)
+            out.append(torch.where(after, final, value))
+        return out
 
     def position(self, t: torch.Tensor) -> torch.Tensor:
         """[..., D] positions at ``t``."""
@@ -129,9 +135,11 @@ class MinSnapTrajectory:
         per_seg = torch.einsum("...kd,kl,...ld->...", c, q, c)
         return (per_seg * self.durations.double() ** -(2 * SNAP - 1)).sum(-1)
 
-    def map(self, fn) -> MinSnapTrajectory:
-        """Apply ``fn`` to every tensor (indexing, ``.to(device)``, scatter)."""
-        return MinSnapTrajectory(fn(self.coeffs), fn(self.knot_times), fn(self.end))
+    def map(self, fn, *others: MinSnapTrajectory) -> MinSnapTrajectory:
+        """Apply ``fn`` to every tensor, with the same tensor of each of ``others`` as further
+        arguments (indexing, ``.to(device)``, scatter, stacking candidates)."""
+        return MinSnapTrajectory(*(fn(*parts) for parts in zip(
+            *((t.coeffs, t.knot_times, t.end) for t in (self, *others)), strict=True)))
 
 
 def cost_matrix(durations: torch.Tensor) -> torch.Tensor:

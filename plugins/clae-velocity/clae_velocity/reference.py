@@ -60,16 +60,19 @@ class ReferencePlan:
     waypoints: torch.Tensor
     speed: torch.Tensor
 
-    def map(self, fn) -> ReferencePlan:
-        """Apply ``fn`` to every tensor (all are batch-first)."""
-        return ReferencePlan(self.trajectory.map(fn), fn(self.waypoints), fn(self.speed))
+    def map(self, fn, *others: ReferencePlan) -> ReferencePlan:
+        """Apply ``fn`` to every tensor (all are batch-first), with the same tensor of each
+        of ``others`` as further arguments."""
+        return ReferencePlan(self.trajectory.map(fn, *(o.trajectory for o in others)),
+                             fn(self.waypoints, *(o.waypoints for o in others)),
+                             fn(self.speed, *(o.speed for o in others)))
 
     def command(self, time: torch.Tensor, pos: torch.Tensor, position_gain: float
                 ) -> torch.Tensor:
         """[E, N, 3] ``v_ref(t) + k_p (p_ref(t) - p)`` at env times ``time`` [E]."""
         t = time[:, None].expand(pos.shape[:2]).to(self.trajectory.knot_times.dtype)
-        p_ref = self.trajectory.position(t)
-        return self.trajectory.velocity(t) + position_gain * (p_ref - pos)
+        p_ref, v_ref = self.trajectory.derivatives(t, (0, 1))
+        return v_ref + position_gain * (p_ref - pos)
 
 
 def candidate_waypoints(starts: torch.Tensor, goals: torch.Tensor, cfg: ReferenceConfig,
@@ -142,15 +145,13 @@ def plan(starts: torch.Tensor, goals: torch.Tensor, obstacles: torch.Tensor, rad
     good = score >= cfg.clearance_goal
     choice = torch.where(good.any(-1), good.int().argmax(-1), score.argmax(-1))  # [E, N]
 
-    def pick(parts: list[torch.Tensor]) -> torch.Tensor:
+    def pick(*parts: torch.Tensor) -> torch.Tensor:
         stacked = torch.stack(parts, 2)  # [E, N, C, ...]
         index = choice.view(e, n, 1, *([1] * (stacked.dim() - 3)))
         return stacked.gather(2, index.expand(e, n, 1, *stacked.shape[3:])).squeeze(2)
 
-    trajectory = MinSnapTrajectory(pick([t.coeffs for t in trajectories]),
-                                   pick([t.knot_times for t in trajectories]),
-                                   pick([t.end for t in trajectories]))
-    waypoints = pick([chains[:, :, k] for k in range(cfg.candidates)])
+    trajectory = trajectories[0].map(pick, *trajectories[1:])
+    waypoints = pick(*chains.unbind(2))
     lengths = (waypoints[..., 1:, :] - waypoints[..., :-1, :]).norm(dim=-1).sum(-1)
     return ReferencePlan(trajectory, waypoints, lengths / trajectory.end_time)
 
