@@ -1,14 +1,16 @@
-"""``clae demo velocity``: the shipped CLAE steering policy against the base policy.
+"""``clae demo BEHAVIOR``: the shipped CLAE steering policy against the base policy.
 
 Evaluates both methods on the same deterministic episodes (the conventions of
 :mod:`clae_sdk.steering.evaluate`), then replays the first episode of each with a
-recorder and draws:
+recorder and draws, into the output directory:
 
-* ``velocity_traces.png``: v_x, v_y, v_z of two robots over time, the reference ``v*``
-  against the base policy and the steered one;
-* ``top_down.png``: both runs of that episode from above, tracks coloured by
-  ``|v - v*|``;
-* ``metrics.json``: the metrics of both methods.
+* ``top_down.png`` (formation: ``top_down_<scenario>.png`` for ``square_to_square`` and
+  ``random_to_square``): both runs of that episode from above. Tracks are coloured by
+  ``|v - v*|`` (velocity), by formation group (formation) or by speed (stealth, with the
+  cameras' zones drawn);
+* ``velocity_traces.png`` (velocity): v_x, v_y, v_z of two robots over time, the
+  reference ``v*`` against the base policy and the steered one;
+* ``metrics.json``: the metrics of both methods (formation: per scenario).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Circle, Rectangle  # noqa: E402
+from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
 from clae_sdk.behavior import Behavior, behavior_generator, reset_behavior  # noqa: E402
 from clae_sdk.eval import DEFAULT_SEED  # noqa: E402
@@ -34,6 +36,8 @@ from clae_sdk.steering.scalars import save_figure  # noqa: E402
 
 TRACE_ROBOTS = (0, 1)
 METHOD_COLORS = {"base": "tab:blue", "clae": "tab:red"}
+# the scenarios each behavior's demo runs (default: the behavior's own)
+DEMO_SCENARIOS = {"formation": ("square_to_square", "random_to_square")}
 
 
 @torch.no_grad()
@@ -41,19 +45,21 @@ def record_episode(method: SteeringMethod, behavior: Behavior, scenario: str, se
                    batch: int, num_drones: int = 8, episode_seconds: float = 15.0
                    ) -> dict[str, Any]:
     """The evaluation's first episode (env 0 of its first batch of ``batch`` envs, the
-    same world and references): positions, velocities and reference velocities
-    ``[T + 1, N, 3]`` and the world."""
+    same world and references): positions, velocities (and, for a behavior with
+    ``reference_velocity``, the reference) ``[T + 1, N, 3]`` and the world."""
     sim = Simulator(batch, num_drones, scenario, noise=False, seed=seed,
                     episode_seconds=episode_seconds)
     context = reset_behavior(behavior, sim.state, sim.world, behavior_generator(seed))
     method.start(sim, behavior, context)
-    rows: dict[str, list[np.ndarray]] = {"pos": [], "vel": [], "ref": []}
+    reference = getattr(behavior, "reference_velocity", None)
+    rows: dict[str, list[np.ndarray]] = {"pos": [], "vel": [], **({"ref": []} if reference else {})}
 
     def keep() -> None:
         state = sim.state
         rows["pos"].append(state.pos[0].cpu().numpy().copy())
         rows["vel"].append(state.vel[0].cpu().numpy().copy())
-        rows["ref"].append(behavior.reference_velocity(state, context)[0].cpu().numpy().copy())
+        if reference is not None:
+            rows["ref"].append(reference(state, context)[0].cpu().numpy().copy())
 
     keep()
     for _ in range(sim.config.episode_steps):
@@ -64,7 +70,10 @@ def record_episode(method: SteeringMethod, behavior: Behavior, scenario: str, se
             **{k: np.stack(v) for k, v in rows.items()},
             "obstacles": world.obstacles[0].cpu().numpy(),
             "radius": float(world.obstacle_radius),
-            "starts": world.starts[0].cpu().numpy(), "goals": world.goals[0].cpu().numpy()}
+            "starts": world.starts[0].cpu().numpy(), "goals": world.goals[0].cpu().numpy(),
+            "cameras": None if world.cameras is None else world.cameras[0].cpu().numpy(),
+            "camera_radius": float(world.camera_radius),
+            "groups": None if world.groups is None else world.groups.cpu().numpy()}
 
 
 def plot_traces(records: dict[str, dict[str, Any]], path: Path) -> Path:
@@ -90,47 +99,96 @@ def plot_traces(records: dict[str, dict[str, Any]], path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def plot_top_down(records: dict[str, dict[str, Any]], path: Path) -> Path:
-    """One panel per method: tracks coloured by ``|v - v*|``, obstacles, starts, goals."""
+def track_colours(behavior: str, records: dict[str, dict[str, Any]]
+                  ) -> tuple[dict[str, np.ndarray], str, str, tuple[float, float]]:
+    """Per-method ``[T + 1, N]`` values to colour the tracks by, the colour map, its label
+    and limits: ``|v - v*|`` (velocity), the formation group, or the speed."""
+    if behavior == "velocity":
+        values = {k: np.linalg.norm(r["vel"] - r["ref"], axis=-1) for k, r in records.items()}
+        top = max(float(np.percentile(v, 99)) for v in values.values())
+        return values, "magma_r", "|v - v*| (m/s)", (0.0, top)
+    first = next(iter(records.values()))
+    if behavior == "formation" and first["groups"] is not None:
+        values = {k: np.broadcast_to(r["groups"], r["pos"].shape[:2]).astype(float)
+                  for k, r in records.items()}
+        return values, "tab10", "formation group", (0.0, 10.0)
+    values = {k: np.linalg.norm(r["vel"], axis=-1) for k, r in records.items()}
+    top = max(float(np.percentile(v, 99)) for v in values.values())
+    return values, "viridis", "speed (m/s)", (0.0, top)
+
+
+def draw_cameras(ax, record: dict[str, Any]) -> None:
+    """Each camera's zone (disc and facing half-plane: a half-disc) and the camera."""
+    if record["cameras"] is None:
+        return
+    reach = record["camera_radius"]
+    for x, y, fx, fy in record["cameras"]:
+        facing = float(np.degrees(np.arctan2(fy, fx)))
+        ax.add_patch(Wedge((x, y), reach, facing - 90.0, facing + 90.0, color="tab:orange",
+                           alpha=0.18, lw=0))
+        ax.plot([x], [y], marker="s", color="tab:orange")
+
+
+def plot_top_down(records: dict[str, dict[str, Any]], path: Path, behavior: str = "velocity",
+                  metric: tuple[str, dict[str, float]] | None = None) -> Path:
+    """One panel per method: tracks (coloured as :func:`track_colours` says), obstacles,
+    cameras, starts, goals; ``metric`` (name, value per method) goes in the titles."""
     fig, axes = plt.subplots(1, len(records), figsize=(6.5 * len(records), 6), squeeze=False)
-    errors = {k: np.linalg.norm(r["vel"] - r["ref"], axis=-1) for k, r in records.items()}
-    top = max(float(np.percentile(e, 99)) for e in errors.values())
+    values, cmap, label, limits = track_colours(behavior, records)
     for ax, (name, record) in zip(axes[0], records.items(), strict=True):
         ax.add_patch(Rectangle((-5, -5), 10, 10, fill=False, color="0.3"))
+        draw_cameras(ax, record)
         for x, y in record["obstacles"][:, :2]:
             ax.add_patch(Circle((x, y), record["radius"], color="0.6"))
-        pos, err = record["pos"], errors[name]
+        pos, value = record["pos"], values[name]
         segments = np.stack([pos[:-1, :, :2], pos[1:, :, :2]], axis=2).reshape(-1, 2, 2)
-        lines = LineCollection(segments, cmap="magma_r", linewidths=1.6)
-        lines.set_array(0.5 * (err[:-1] + err[1:]).reshape(-1))
-        lines.set_clim(0.0, top)
+        lines = LineCollection(segments, cmap=cmap, linewidths=1.6)
+        lines.set_array(0.5 * (value[:-1] + value[1:]).reshape(-1))
+        lines.set_clim(*limits)
         ax.add_collection(lines)
         ax.scatter(*record["starts"][:, :2].T, marker="o", facecolors="none", edgecolors="k")
         ax.scatter(*record["goals"][:, :2].T, marker="x", color="k")
+        title = name if metric is None else f"{name}: {metric[0]} {metric[1][name]:.3f}"
         ax.set(xlim=(-5.2, 5.2), ylim=(-5.2, 5.2), aspect="equal", xlabel="x (m)",
-               ylabel="y (m)", title=f"{name}: mean |v - v*| {float(err[1:].mean()):.3f} m/s")
-        fig.colorbar(lines, ax=ax, label="|v - v*| (m/s)", shrink=0.8)
+               ylabel="y (m)", title=title)
+        fig.colorbar(lines, ax=ax, label=label, shrink=0.8)
     return save_figure(fig, path)
 
 
-def velocity_demo(out: Path, episodes: int = 32, seed: int = DEFAULT_SEED,
+# the metric each behavior's pictures show in their titles
+TITLE_METRICS = {"velocity": "velocity_error", "formation": "formation_error",
+                 "stealth": "watchability"}
+
+
+def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int = DEFAULT_SEED,
                   progress: bool = True) -> dict[str, Any]:
-    """Evaluate base and the shipped CLAE policy, draw the first episode; the metrics."""
+    """Evaluate base and the shipped CLAE policy of ``behavior_name`` on each demo
+    scenario, draw the first episode; the metrics (``{method: ...}``, or
+    ``{scenario: {method: ...}}`` for several scenarios)."""
     from clae_sdk.shipping import with_shipped
     from clae_sdk.steering.evaluate import resolve_behavior
     from clae_sdk.steering.method_specs import MethodSpec, build_method, evaluate_spec
 
-    behavior = resolve_behavior("velocity")
-    specs = {"base": MethodSpec("base"), "clae": with_shipped(MethodSpec("clae"), "velocity")}
+    behavior = resolve_behavior(behavior_name)
+    specs = {"base": MethodSpec("base"), "clae": with_shipped(MethodSpec("clae"), behavior_name)}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = {name: evaluate_spec(spec, behavior, episodes, seed, batch=episodes,
-                                   progress=progress)
-               for name, spec in specs.items()}
-    records = {name: record_episode(build_method(spec, behavior)[0], behavior,
-                                    behavior.scenario, seed, batch=episodes)
-               for name, spec in specs.items()}
-    plot_traces(records, out / "velocity_traces.png")
-    plot_top_down(records, out / "top_down.png")
+    scenarios = DEMO_SCENARIOS.get(behavior_name, (behavior.scenario,))
+    all_results = {}
+    for scenario in scenarios:
+        results = {name: evaluate_spec(spec, behavior, episodes, seed, batch=episodes,
+                                       scenario=scenario, progress=progress)
+                   for name, spec in specs.items()}
+        records = {name: record_episode(build_method(spec, behavior)[0], behavior, scenario,
+                                        seed, batch=episodes)
+                   for name, spec in specs.items()}
+        key = TITLE_METRICS.get(behavior_name)
+        metric = None if key is None else (key, {n: r[key] for n, r in results.items()})
+        stem = "top_down" if len(scenarios) == 1 else f"top_down_{scenario}"
+        plot_top_down(records, out / f"{stem}.png", behavior_name, metric)
+        if "ref" in next(iter(records.values())):
+            plot_traces(records, out / "velocity_traces.png")
+        all_results[scenario] = results
+    results = all_results if len(scenarios) > 1 else all_results[scenarios[0]]
     (out / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
     return results

@@ -9,7 +9,7 @@ from clae_sdk.hookspecs import hookimpl
 from clae_sdk.intervention import InterventionPoint
 from clae_sdk.policies.base import Policy
 from clae_sdk.probe import ProbeMetric
-from clae_sdk.rewards import RewardTerm
+from clae_sdk.rewards import GoalShare, RewardTerm, start_distance
 from clae_sdk.sae.base import SAEBasis, SAEConfig
 from clae_sdk.sim.scenario import Scenario
 
@@ -17,6 +17,7 @@ __all__ = [
     "Behavior",
     "EditForm",
     "EditTarget",
+    "GoalShare",
     "InterventionPoint",
     "LatentEditForm",
     "Policy",
@@ -26,4 +27,5 @@ __all__ = [
     "SAEConfig",
     "Scenario",
     "hookimpl",
+    "start_distance",
 ]

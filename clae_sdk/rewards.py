@@ -51,3 +51,29 @@ def steering_reward(
         task = task + weight * term
     c = collisions.float()
     return task - weights.w_stab * (c > 0).float() - weights.lambda_crash * c
+
+
+MIN_START_DISTANCE = 0.1  # m; a robot that starts on its goal does not divide by ~0
+
+
+def start_distance(world: Any) -> torch.Tensor:
+    """[E, N] ``|g0 - p0|`` from a world's goals and starts (at least ``MIN_START_DISTANCE``).
+
+    Read from the world rather than a state, so that a context rebuilt mid-episode (a
+    resumed steering run replays ``Behavior.reset``) gets the same value."""
+    return (world.goals - world.starts).norm(dim=-1).clamp_min(MIN_START_DISTANCE)
+
+
+@dataclass
+class GoalShare(RewardTerm):
+    """``-|g - p| / |g0 - p0|``: the share of the start distance to the goal still left.
+
+    A goal term for behaviors that steer the robots off their own way (formation,
+    stealth); ``context`` must offer ``start_distance`` [E, N] (:func:`start_distance` of
+    the world ``Behavior.reset`` gets).
+    """
+
+    name: str = "goal_share"
+
+    def compute(self, state: Any, context: Any) -> torch.Tensor:
+        return -(state.goals - state.pos).norm(dim=-1) / context.start_distance

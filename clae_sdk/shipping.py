@@ -9,7 +9,7 @@
     <run>/steer/            steer_config.json (its SAE path made relative), actor/
     <run>/linear_probe/     the fitted linear probe
     <run>/eval/<m>.json     the 1000-episode results (and the swept alpha / eta)
-    table_a.json, table_a.md
+    table_<letter>.json, .md (steering.table.table_stem: a velocity, b formation, c stealth)
 
 Training logs, checkpoints and activation datasets stay behind. ``clae eval --behavior
 B --method M`` uses these files when no artifact is given on the command line.
@@ -26,7 +26,7 @@ from typing import Any
 from clae_sdk.errors import ClaeError
 from clae_sdk.runfile.context import RunPaths
 from clae_sdk.steering.build import STEER_CONFIG, record_sae
-from clae_sdk.steering.table import TABLE_STEM
+from clae_sdk.steering.table import table_stem
 
 ARTIFACTS_DIR = Path(__file__).resolve().parent / "artifacts"
 SAE_FILES = ("cfg.json", "sae_weights.safetensors", "metrics.json")
@@ -111,7 +111,7 @@ def ship(behavior: str, source: Path, runs: list[str], target: Path | None = Non
         for path in sorted((src.root / "eval").glob("*.json")):
             _copy(path, dst.root / "eval" / path.name)
     for suffix in (".json", ".md"):
-        table = source / f"{TABLE_STEM}{suffix}"
+        table = source / f"{table_stem(behavior)}{suffix}"
         if table.is_file():
             _copy(table, staging / table.name)
     shutil.rmtree(target, ignore_errors=True)

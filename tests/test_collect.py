@@ -108,7 +108,7 @@ def test_unknown_names_are_one_line_errors(tmp_path, capsys, option, value, list
 
 
 def test_library_errors_name_what_is_available():
-    with pytest.raises(ClaeError, match="unknown behavior 'nope'; available: velocity"):
+    with pytest.raises(ClaeError, match="unknown behavior 'nope'; available: .*velocity"):
         collect_activations(CollectConfig(steps=1, envs=1, behavior="nope"), progress=False)
     with pytest.raises(ClaeError, match="unknown scenario 'nope'; available: .*o_random"):
         collect_activations(CollectConfig(steps=1, envs=1, scenario="nope"), progress=False)

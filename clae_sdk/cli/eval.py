@@ -1,6 +1,6 @@
 """``clae eval``: deterministic evaluation (noise off, fixed seeds) of a policy, or of a
 steering method on a behavior (``--behavior B --method M``), and ``--table`` for the
-paper's Table (a) from saved method results."""
+paper's results table of a behavior from saved method results."""
 
 from __future__ import annotations
 
@@ -32,6 +32,8 @@ LABELS = {
     "velocity_error_x": "velocity error x (m/s)",
     "velocity_error_y": "velocity error y (m/s)",
     "velocity_error_z": "velocity error z (m/s)",
+    "formation_error": "formation error E_G (m)",
+    "watchability": "Watchability (robot-camera events / episode)",
 }
 PANEL = "Steering methods"
 
@@ -91,15 +93,16 @@ def evaluate(
     out: Annotated[Path | None, _option("Also write the JSON result here (for --table).")
                    ] = None,
     table: Annotated[list[Path] | None, _option(
-        "Print and save Table (a) from result JSON files or directories (repeatable).")
+        "Print and save the results table ((a) velocity, (b) formation, (c) stealth) from "
+        "result JSON files or directories (repeatable).")
     ] = None,
     table_out: Annotated[Path | None, _option(
-        "Where --table writes STEM.md and STEM.json (default: DIR/table_a).")] = None,
+        "Where --table writes STEM.md and STEM.json (default: DIR/table_<letter>).")] = None,
     *,
     telemetry: TelemetryOptions,
 ) -> None:
     """Evaluate a policy (CF, SR, goal distance, time to goal), a steering method on a
-    behavior (also the behavior's metrics), or print Table (a) from saved results."""
+    behavior (also the behavior's metrics), or print a results table from saved results."""
     from clae_sdk.cli.options import check_choice
     from clae_sdk.plugins import get_registry
 
@@ -225,23 +228,25 @@ def _print_metrics(title: str, metrics: dict[str, float]) -> None:
 
 
 def print_table(paths: list[Path], stem: Path | None) -> None:
-    """Table (a) of the results in ``paths``: printed, and written as markdown and JSON."""
+    """The results table of ``paths``: printed, and written as markdown and JSON."""
     from clae_sdk.steering.table import (
         HEADERS,
-        TABLE_STEM,
         format_value,
         load_results,
         table_rows,
+        table_stem,
+        table_title,
         write_table,
     )
 
     results = load_results(paths)
     if stem is None:
         first = Path(paths[0])
-        stem = (first if first.is_dir() else first.parent) / TABLE_STEM
+        stem = (first if first.is_dir() else first.parent) / table_stem(
+            str(results[0].get("behavior")))
     md, js = write_table(results, stem)
     columns, rows = table_rows(results)
-    table = Table(title=f"Table (a): {results[0].get('behavior')}")
+    table = Table(title=table_title(str(results[0].get("behavior"))))
     table.add_column("method")
     for column in columns:
         table.add_column(HEADERS.get(column, column), justify="right")

@@ -19,15 +19,16 @@ def reproduce(
     resume: Annotated[bool, typer.Option(
         help="Continue: skip the stages whose outputs exist.")] = False,
 ) -> None:
-    """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's Table (a),
-    sharing the data, SAE and probe; prints the table and writes OUT/table_a.md/.json."""
+    """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's table
+    ((a) velocity, (b) formation, (c) stealth), sharing the data, SAE and probe; prints the
+    table and writes OUT/table_<letter>.md/.json."""
     from clae_sdk.cli.eval import print_table
     from clae_sdk.runfile.reproduce import reproduce as run_all
-    from clae_sdk.steering.table import TABLE_STEM
+    from clae_sdk.steering.table import table_stem
 
     out = out or Path("runs") / "reproduce" / (f"{behavior}-quick" if quick else behavior)
     results = run_all(behavior, out, quick=quick, resume=resume, echo=typer.echo)
-    print_table(results, out / TABLE_STEM)
+    print_table(results, out / table_stem(behavior))
 
 
 def ship(

@@ -1,5 +1,6 @@
-"""The paper's Table (a): one row per method, behavior error columns, then CF, SR and
-goal distance, from ``clae eval --behavior ... --json`` result files (:func:`method_result`).
+"""The paper's results tables (a) velocity, (b) formation, (c) stealth: one row per
+method, the behavior's metric columns, then CF, SR and goal distance, from
+``clae eval --behavior ... --json`` result files (:func:`method_result`).
 
 Rows come in the order of :data:`~clae_sdk.steering.method_specs.METHODS` (base,
 fixed-scalar, linear-probe, multiplicative, clae); methods without a result are left out.
@@ -19,18 +20,35 @@ from clae_sdk.errors import ClaeError
 from clae_sdk.metrics import GENERAL_METRICS
 from clae_sdk.steering.method_specs import METHODS
 
-TABLE_STEM = "table_a"
+TABLE_LETTERS = {"velocity": "a", "formation": "b", "stealth": "c"}  # the paper's tables
+TABLE_PREFIX = "table_"
 GENERAL_COLUMNS = ("collision_free_rate", "success_rate", "goal_distance")
 HEADERS = {
     "velocity_error": "velocity error (m/s)",
     "velocity_error_x": "x (m/s)",
     "velocity_error_y": "y (m/s)",
     "velocity_error_z": "z (m/s)",
+    "formation_error": "formation error (m)",
+    "watchability": "Watchability",
     "collision_free_rate": "CF (%)",
     "success_rate": "SR (%)",
     "goal_distance": "goal distance (m)",
 }
 PERCENT = {"collision_free_rate", "success_rate"}
+
+
+def table_stem(behavior: str) -> str:
+    """``table_a`` (velocity), ``table_b`` (formation), ``table_c`` (stealth), else
+    ``table_<behavior>``."""
+    return TABLE_PREFIX + TABLE_LETTERS.get(behavior, behavior)
+
+
+def table_title(behavior: str) -> str:
+    """``Table (b): formation``; a behavior outside the paper's tables: ``Table: name``."""
+    letter = TABLE_LETTERS.get(behavior)
+    return f"Table ({letter}): {behavior}" if letter else f"Table: {behavior}"
+
+
 # the fields of a result that are not metrics (see ``method_result``)
 RESULT_FIELDS = ("method", "behavior", "scenario", "seed", "config")
 
@@ -49,7 +67,7 @@ def result_files(paths: Sequence[Path]) -> list[Path]:
     files: list[Path] = []
     for path in map(Path, paths):
         if path.is_dir():
-            files += sorted(p for p in path.glob("*.json") if p.stem != TABLE_STEM)
+            files += sorted(p for p in path.glob("*.json") if not p.stem.startswith(TABLE_PREFIX))
         elif path.is_file():
             files.append(path)
         else:

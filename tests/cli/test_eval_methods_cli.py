@@ -86,7 +86,7 @@ def test_a_missing_eta_is_swept_and_recorded(artifacts, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, expected", [
-    (["--behavior", "nope"], "'nope' is not one of: velocity"),
+    (["--behavior", "nope"], "formation, stealth, velocity"),
     (["--behavior", "velocity", "--method", "nope"],
      "'nope' is not one of: base, sae, fixed-scalar, linear-probe, multiplicative, clae"),
     (["--method", "clae"], "--method needs --behavior"),

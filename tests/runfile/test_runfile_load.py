@@ -97,7 +97,7 @@ BAD_FIELDS = [  # (section, key, TOML value), words the error must contain
     ("probe", "metrics", '"speed"', ["probe.metrics", "expected a list of strings"]),
     ("probe", "k", "17", ["probe.k", "d_sae=16"]),
     ("steer", "behavior", '"nope"', ["steer.behavior", "unknown behavior 'nope'",
-                                     "available: velocity"]),
+                                     "formation, stealth, velocity"]),
     ("steer", "behavior", "3", ["steer.behavior", "expected a string"]),
     ("steer", "edit", '"nope"', ["steer.edit", "unknown edit form 'nope'",
                                  "available: affine, multiplicative"]),

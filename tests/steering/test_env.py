@@ -180,7 +180,7 @@ def test_bad_inputs_are_clear(sae, policy, tmp_path):
         build_steering_env(tmp_path / "sae", [1, 60], config=config)
     with pytest.raises(ClaeError, match="unknown edit form 'nope'; available: affine"):
         build_steering_env(tmp_path / "sae", [1], edit="nope", config=config)
-    with pytest.raises(ClaeError, match="unknown behavior 'nope'; available: velocity"):
+    with pytest.raises(ClaeError, match="unknown behavior 'nope'; available: .*velocity"):
         build_steering_env(tmp_path / "sae", [1], behavior="nope", config=config)
     built = build_steering_env(tmp_path / "sae", [1, 2], config=config)
     assert built.obs_dim == 9 + 2 + 4 and built.num_agents == 8

@@ -11,6 +11,11 @@ import torch
 from clae_sdk.interfaces import ProbeMetric, RewardTerm
 
 
+def outside_band(z: torch.Tensor, low: float, high: float) -> torch.Tensor:
+    """Metres of every height in ``z`` outside ``[low, high]`` (0 inside the band)."""
+    return torch.relu(low - z) + torch.relu(z - high)
+
+
 class Altitude(ProbeMetric):
     """The robot's height, the ``z`` of the ``position`` column."""
 
@@ -18,6 +23,7 @@ class Altitude(ProbeMetric):
     columns = ("position",)
 
     def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """[rows] heights of the [rows, 3] ``position`` column."""
         return record["position"][..., 2]
 
 
@@ -30,5 +36,5 @@ class OutsideBand(RewardTerm):
     name: str = "outside_altitude_band"
 
     def compute(self, state: Any, context: Any) -> torch.Tensor:
-        z = state.position[..., 2]
-        return torch.relu(self.low - z) + torch.relu(z - self.high)
+        """[E, N] metres outside the band of the simulator state's ``pos`` [E, N, 3]."""
+        return outside_band(state.pos[..., 2], self.low, self.high)

@@ -11,7 +11,7 @@ _DESCRIPTIONS = {
     ORandom: "QuadSwarm o_random: random obstacles, starts and goals in free cells",
     SquareToSquare: "two 4-drone groups fly from one 0.5 m square to another",
     RandomToSquare: "random starts, 0.5 m square goals per 4-drone group",
-    Cameras: "o_random plus three static cameras (radius 2.5 m)",
+    Cameras: "three cameras (radius 2.5 m) over o_random; starts and goals out of sight",
 }
 
 

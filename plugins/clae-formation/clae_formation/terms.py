@@ -1,0 +1,32 @@
+"""The formation behavior's shape reward term."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+
+from clae_formation.geometry import group_error_per_robot, neighbor_error, radial_error
+from clae_sdk.interfaces import RewardTerm
+
+
+def shape_error(pos: torch.Tensor, groups: torch.Tensor, side: float,
+                alpha: tuple[float, float] = (0.6, 0.4),
+                beta: tuple[float, float] = (0.75, 0.25)) -> torch.Tensor:
+    """[E, N] ``alpha_grp E_G + alpha_loc (beta_nbr E_nbr + beta_rad E_rad)`` (m)."""
+    local = beta[0] * neighbor_error(pos, groups, side) + beta[1] * radial_error(pos, groups, side)
+    return alpha[0] * group_error_per_robot(pos, groups, side) + alpha[1] * local
+
+
+@dataclass
+class FormationShape(RewardTerm):
+    """``-(0.6 E_G + 0.4 (0.75 E_nbr + 0.25 E_rad))`` per robot; ``context`` must offer
+    ``groups`` [N] and ``side`` (a :class:`~clae_formation.behavior.FormationContext`)."""
+
+    name: str = "formation_shape"
+    alpha: tuple[float, float] = (0.6, 0.4)
+    beta: tuple[float, float] = (0.75, 0.25)
+
+    def compute(self, state: Any, context: Any) -> torch.Tensor:
+        return -shape_error(state.pos, context.groups, context.side, self.alpha, self.beta)

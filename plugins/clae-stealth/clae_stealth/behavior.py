@@ -1,0 +1,118 @@
+"""The stealth behavior: reach the goals while staying out of the cameras' zones."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from clae_sdk.interfaces import Behavior, GoalShare, start_distance
+from clae_sdk.sim.cameras import exposure
+from clae_stealth import motion
+from clae_stealth.cameras import GRID_STEP, zone_grid
+from clae_stealth.terms import MarginPenalty, ZonePenalty
+
+
+@dataclass(frozen=True)
+class StealthConfig:
+    """Reward weights, the soft margin and the episode length (DESIGN.md "Behaviors")."""
+
+    w_zone: float = 0.5
+    """weight of the zone penalty -sum_c 1[exposed to camera c]"""
+    w_margin: float = 1.0
+    """weight of the soft margin penalty -sum_c clamp(1 - d_c / delta, 0, 1) ** kappa"""
+    w_goal: float = 0.2
+    """weight of the (small) goal term -|g - p| / |g0 - p0|"""
+    margin: float = 0.5
+    """outer margin delta (m) of the soft margin penalty"""
+    exponent: float = 2.0
+    """exponent kappa of the soft margin penalty"""
+    episode_seconds: float = 15.0
+    """episode length Watchability is counted over (the simulator's default episode)"""
+
+
+@dataclass
+class StealthContext:
+    """Per-episode task context: ``start_distance`` [E, N] (``|g0 - p0|``), and the last
+    recorded horizontal velocity for the turn rate."""
+
+    start_distance: torch.Tensor
+    _last: tuple[Any, torch.Tensor, torch.Tensor] | None = field(
+        default=None, init=False, repr=False, compare=False)
+
+    def turn_rate(self, state: Any) -> torch.Tensor:
+        """[E, N] heading turn rate since the previous step this context saw (0 for envs
+        whose previous step it did not see)."""
+        key, tick, vel = getattr(state, "batch", state), state.tick, state.vel[..., :2]
+        rate = torch.zeros(vel.shape[:2], dtype=vel.dtype, device=vel.device)
+        if self._last is not None and self._last[0] is key:
+            follows = (tick - self._last[1] == 1).unsqueeze(-1)
+            rate = torch.where(follows, motion.turn_rate(self._last[2], vel, state.control_dt),
+                               rate)
+        self._last = (key, tick.clone(), vel.clone())
+        return rate
+
+
+class StealthBehavior(Behavior):
+    """Avoid being seen: task reward ``w_zone * zone + w_margin * margin + w_goal * goal``
+    (:class:`ZonePenalty`, :class:`MarginPenalty`, :class:`~clae_sdk.rewards.GoalShare`).
+    Head [E, N, 18]: ``[p, v, g - p, d_cam]`` with ``d_cam`` the signed distance to the
+    nearest surveillance boundary on the 3 x 3 grid (:func:`~clae_stealth.cameras.zone_grid`).
+    """
+
+    name = "stealth"
+    scenario = "cameras"
+    head_dim = 3 + 3 + 3 + 9
+    probe_metrics = ("lateral_motion", "heading_change", "goal_progress", "clearance",
+                     "collision_risk")
+
+    def __init__(self, config: StealthConfig | None = None):
+        self.config = config or StealthConfig()
+        self.zone = ZonePenalty()
+        self.goal = GoalShare()
+
+    def reset(self, state: Any, world: Any) -> StealthContext:
+        """The start distances; the world must have cameras."""
+        if world.cameras is None:
+            raise ValueError("the stealth behavior needs a scenario with cameras (cameras)")
+        return StealthContext(start_distance(world).to(state.pos.device))
+
+    def head(self, state: Any, context: StealthContext) -> torch.Tensor:
+        """[E, N, 18] ``[p, v, g - p, d_cam]``."""
+        d_cam = zone_grid(state.pos, state.cameras, state.camera_radius, GRID_STEP)
+        return torch.cat([state.pos, state.vel, state.goals - state.pos, d_cam], -1)
+
+    def task_reward(self, state: Any, context: StealthContext
+                    ) -> list[tuple[float, torch.Tensor]]:
+        """``[(w_zone, zone), (w_margin, margin), (w_goal, goal)]``."""
+        margin = MarginPenalty(margin=self.config.margin, exponent=self.config.exponent)
+        return [(self.config.w_zone, self.zone.compute(state, context)),
+                (self.config.w_margin, margin.compute(state, context)),
+                (self.config.w_goal, self.goal.compute(state, context))]
+
+    def record_columns(self, state: Any, context: StealthContext) -> dict[str, torch.Tensor]:
+        """Per robot and step: ``exposures`` (cameras that see it), ``watch_events`` (the
+        same scaled so that its mean over rows is the events per episode, see
+        :meth:`metrics`), ``exposures_target`` (0, unseen: the linear-probe baseline's
+        target) and the probe metrics' motion and safety columns."""
+        seen = exposure(state.pos, state.cameras, state.camera_radius).float().sum(-1)
+        steps = round(self.config.episode_seconds / state.control_dt)
+        return {"exposures": seen, "watch_events": seen * (seen.shape[1] * steps),
+                "exposures_target": torch.zeros_like(seen),
+                "lateral_speed": motion.lateral_speed(state),
+                "turn_rate": context.turn_rate(state),
+                "goal_speed": motion.goal_speed(state),
+                "clearance": motion.clearance(state),
+                "collision_risk": motion.collision_risk(state)}
+
+    def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """``watchability``: robot-camera visibility events per episode, summed over
+        robots, cameras and steps (the mean of ``watch_events``: a row's exposures times
+        the robots and steps of an episode); ``exposure_rate``: the share of robot-steps
+        seen by at least one camera; ``camera_exposure``: mean cameras seeing a robot."""
+        seen = torch.as_tensor(record["exposures"]).double()
+        return {"watchability": float(torch.as_tensor(record["watch_events"]).double().mean()),
+                "exposure_rate": float((seen > 0).double().mean()),
+                "camera_exposure": float(seen.mean())}
