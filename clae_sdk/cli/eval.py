@@ -227,8 +227,9 @@ def _print_metrics(title: str, metrics: dict[str, float]) -> None:
     Console().print(table)
 
 
-def print_table(paths: list[Path], stem: Path | None) -> None:
-    """The results table of ``paths``: printed, and written as markdown and JSON."""
+def print_table(paths: list[Path], stem: Path | None, title: str | None = None) -> None:
+    """The results table of ``paths`` (titled ``title``, default: the behavior's table):
+    printed, and written as markdown and JSON."""
     from clae_sdk.steering.table import (
         HEADERS,
         format_value,
@@ -246,7 +247,7 @@ def print_table(paths: list[Path], stem: Path | None) -> None:
             str(results[0].get("behavior")))
     md, js = write_table(results, stem)
     columns, rows = table_rows(results)
-    table = Table(title=table_title(str(results[0].get("behavior"))))
+    table = Table(title=title or table_title(str(results[0].get("behavior"))))
     table.add_column("method")
     for column in columns:
         table.add_column(HEADERS.get(column, column), justify="right")

@@ -11,9 +11,12 @@ from clae_sdk.cli.runfile import QUICK_HELP
 
 
 def reproduce(
-    behavior: Annotated[str, typer.Argument(help="Behavior with shipped run files (velocity).")],
+    behavior: Annotated[str, typer.Argument(
+        help="Behavior with shipped run files (velocity, formation, stealth), 'ablations' "
+             "(on formation, after it), or 'all'.")],
     out: Annotated[Path | None, typer.Option(
-        help="Output directory (default: runs/reproduce/BEHAVIOR, -quick with --quick).")
+        help="Output directory (default: runs/reproduce/BEHAVIOR, -quick with --quick; "
+             "'all': runs/reproduce (runs/reproduce-quick), one subdirectory each).")
     ] = None,
     quick: Annotated[bool, typer.Option(help=QUICK_HELP)] = False,
     resume: Annotated[bool, typer.Option(
@@ -21,14 +24,22 @@ def reproduce(
 ) -> None:
     """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's table
     ((a) velocity, (b) formation, (c) stealth), sharing the data, SAE and probe; prints the
-    table and writes OUT/table_<letter>.md/.json."""
+    table and writes OUT/table_<letter>.md/.json. 'all' runs every behavior in turn, each
+    into OUT/BEHAVIOR (with --resume, the finished stages of each are not redone)."""
     from clae_sdk.cli.eval import print_table
+    from clae_sdk.runfile.reproduce import manifest_title, shipped_behaviors
     from clae_sdk.runfile.reproduce import reproduce as run_all
     from clae_sdk.steering.table import table_stem
 
-    out = out or Path("runs") / "reproduce" / (f"{behavior}-quick" if quick else behavior)
-    results = run_all(behavior, out, quick=quick, resume=resume, echo=typer.echo)
-    print_table(results, out / table_stem(behavior))
+    suffix = "-quick" if quick else ""
+    if behavior == "all":
+        root = out or Path("runs") / f"reproduce{suffix}"
+        jobs = [(name, root / name) for name in shipped_behaviors()]
+    else:
+        jobs = [(behavior, out or Path("runs") / "reproduce" / f"{behavior}{suffix}")]
+    for name, where in jobs:
+        results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo)
+        print_table(results, where / table_stem(name), manifest_title(name))
 
 
 def ship(

@@ -82,8 +82,8 @@ def check_steer(bundle: FirmwareBundle) -> None:
     steer, where = bundle.steer, bundle.steer.record_path
     if steer.behavior not in BEHAVIORS:
         raise ClaeError(f"{where}: field 'behavior' is {steer.behavior!r}; the firmware core "
-                        f"has heads for: {_accepted(BEHAVIORS)} (formation and camera heads "
-                        "are extension points of firmware/core/clae_behavior.c)")
+                        f"has heads for: {_accepted(BEHAVIORS)} (a new behavior needs a head "
+                        "function in firmware/core/clae_behavior.c)")
     if steer.edit not in EDIT_FORMS:
         raise ClaeError(f"{where}: field 'edit' is {steer.edit!r}; the firmware core supports: "
                         f"{_accepted(EDIT_FORMS)}")

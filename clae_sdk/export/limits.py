@@ -13,16 +13,20 @@ LIMITS: dict[str, int] = {
     "CLAE_MAX_D_SAE": 512,
     "CLAE_MAX_LATENTS": 16,
     "CLAE_MAX_PARAMS": 32,
-    "CLAE_MAX_HEAD_DIM": 16,
+    "CLAE_MAX_HEAD_DIM": 32,
     "CLAE_MAX_STEER_HIDDEN": 128,
     "CLAE_MAX_PEERS": 10,
     "CLAE_MAX_OBSTACLES": 32,
+    "CLAE_MAX_CAMERAS": 8,
 }
 EDIT_FORMS = {"affine": "CLAE_EDIT_AFFINE", "multiplicative": "CLAE_EDIT_MULTIPLICATIVE"}
 SPLICES = {"reconstruction": "CLAE_SPLICE_RECONSTRUCTION",
            "error_preserving": "CLAE_SPLICE_ERROR_PRESERVING"}
 HEADS = {"beta": "CLAE_HEAD_BETA", "gaussian": "CLAE_HEAD_GAUSSIAN",
          "gaussian_tanh": "CLAE_HEAD_GAUSSIAN_TANH"}
-# behaviors with a head in firmware/core/clae_behavior.c, and their head sizes
-BEHAVIORS = {"velocity": ("CLAE_BEHAVIOR_VELOCITY", 9)}
+# behaviors with a head in firmware/core/clae_behavior.c (the SDK behavior's name, as
+# steer_config.json's field 'behavior' records it -> the C id and the head size)
+BEHAVIORS = {"velocity": ("CLAE_BEHAVIOR_VELOCITY", 9),
+             "formation": ("CLAE_BEHAVIOR_FORMATION", 25),
+             "stealth": ("CLAE_BEHAVIOR_CAMERA", 18)}
 SAE_ARCHITECTURES = ("standard",)

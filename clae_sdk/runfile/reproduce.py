@@ -22,8 +22,20 @@ MANIFEST = "reproduce.toml"
 
 
 def shipped_behaviors() -> list[str]:
-    """Behaviors with shipped run files."""
-    return sorted(p.parent.name for p in RUNS_DIR.glob(f"*/{MANIFEST}"))
+    """Names with shipped run files, in the order ``clae reproduce all`` runs them: the
+    paper's tables (velocity, formation, stealth), then the others (``ablations``, which
+    reuses the formation run) by name."""
+    from clae_sdk.steering.table import TABLE_LETTERS
+
+    names = [p.parent.name for p in RUNS_DIR.glob(f"*/{MANIFEST}")]
+    order = list(TABLE_LETTERS)
+    return sorted(names, key=lambda n: (order.index(n) if n in order else len(order), n))
+
+
+def manifest_title(behavior: str) -> str | None:
+    """The table title ``reproduce.toml`` gives (``title``), if any."""
+    title = read_toml(RUNS_DIR / behavior / MANIFEST).get("title")
+    return title if isinstance(title, str) else None
 
 
 def shipped_runs(behavior: str) -> list[Path]:

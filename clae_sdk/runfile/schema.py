@@ -105,7 +105,8 @@ HELP = {
              "eta": "linear-probe perturbation norm limit (unset: swept)",
              "ridge": "ridge lambda of the linear-probe fit",
              "probe_target": "what the linear probe reads and its target column, COLUMN:TARGET",
-             "sweep_episodes": "episodes per value when sweeping alpha or eta"},
+             "sweep_episodes": "episodes per value when sweeping alpha or eta",
+             "label": "row name of the results in a results table (unset: the method)"},
 }
 BASIS_HELP = {"apply_b_dec_to_input": "subtract b_dec from the input before encoding",
               "l1_coefficient": "weight of the decoder-norm-weighted L1 penalty",
@@ -176,8 +177,8 @@ def _sections() -> dict[str, SectionSpec]:
                           *dataclass_fields(MethodSpec, only=["alpha", "eta", "ridge"]),
                           FieldSpec("probe_target", str, f"{target.column}:{target.target}",
                                     "", "ProbeTarget()"),
-                          sweep_episodes],
-                 help="deterministic evaluation of the methods (Table (a) results)"),
+                          sweep_episodes, FieldSpec("label", str | None, None)],
+                 help="deterministic evaluation of the methods (the results tables)"),
     ]
     return {s.name: s for s in sections}
 

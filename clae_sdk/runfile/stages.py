@@ -128,6 +128,8 @@ def evaluate(method: str) -> Callable[[RunContext], None]:
                                settings.batch, settings.scenario, ctx.device,
                                settings.episode_seconds, settings.num_drones,
                                settings.sweep_episodes, progress=ctx.progress)
+        if settings.label:
+            result["label"] = settings.label
         atomic_write_text(ctx.paths.eval(method), json.dumps(result, indent=2) + "\n")
 
     return run

@@ -4,6 +4,8 @@ method, the behavior's metric columns, then CF, SR and goal distance, from
 
 Rows come in the order of :data:`~clae_sdk.steering.method_specs.METHODS` (base,
 fixed-scalar, linear-probe, multiplicative, clae); methods without a result are left out.
+A result with a ``label`` (run files' ``eval.label``, e.g. the ablations' "gaussian
+head") is a row of that name, after the rows of its method's plain result, in file order.
 Columns are the behavior's metrics (in the order the results report them) followed by
 ``collision_free_rate``, ``success_rate`` and ``goal_distance``.
 """
@@ -29,7 +31,12 @@ HEADERS = {
     "velocity_error_y": "y (m/s)",
     "velocity_error_z": "z (m/s)",
     "formation_error": "formation error (m)",
+    "neighbor_error": "E_nbr (m)",
+    "radial_error": "E_rad (m)",
+    "shape_error": "shape error (m)",
     "watchability": "Watchability",
+    "exposure_rate": "exposed (share)",
+    "camera_exposure": "cameras seeing a robot",
     "collision_free_rate": "CF (%)",
     "success_rate": "SR (%)",
     "goal_distance": "goal distance (m)",
@@ -50,7 +57,7 @@ def table_title(behavior: str) -> str:
 
 
 # the fields of a result that are not metrics (see ``method_result``)
-RESULT_FIELDS = ("method", "behavior", "scenario", "seed", "config")
+RESULT_FIELDS = ("method", "label", "behavior", "scenario", "seed", "config")
 
 
 def method_result(method: str, behavior: str, scenario: str, seed: int,
@@ -78,8 +85,9 @@ def result_files(paths: Sequence[Path]) -> list[Path]:
 
 
 def load_results(paths: Sequence[Path]) -> list[dict[str, Any]]:
-    """One result per method (``clae eval --behavior B --method M --json`` objects)."""
-    by_method: dict[str, tuple[Path, dict[str, Any]]] = {}
+    """One result per row: per method, or per ``label`` where a result has one (``clae eval
+    --behavior B --method M --json`` objects)."""
+    by_row: dict[str, tuple[Path, dict[str, Any]]] = {}
     for path in result_files(paths):
         try:
             result = json.loads(path.read_text())
@@ -89,15 +97,21 @@ def load_results(paths: Sequence[Path]) -> list[dict[str, Any]]:
         if method not in METHODS:
             raise ClaeError(f"{path}: field 'method' is {method!r}; accepted: "
                             f"{', '.join(METHODS)}")
-        if method in by_method:
-            raise ClaeError(f"two results for method {method!r}: {by_method[method][0]} "
-                            f"and {path}")
-        by_method[method] = (path, result)
-    behaviors = {r.get("behavior") for _, r in by_method.values()}
+        row = row_name(result)
+        if row in by_row:
+            raise ClaeError(f"two results for row {row!r}: {by_row[row][0]} and {path}")
+        by_row[row] = (path, result)
+    behaviors = {r.get("behavior") for _, r in by_row.values()}
     if len(behaviors) > 1:
         raise ClaeError(f"--table: results of different behaviors "
                         f"({', '.join(sorted(map(str, behaviors)))})")
-    return [by_method[m][1] for m in METHODS if m in by_method]
+    results = [r for _, r in by_row.values()]
+    return sorted(results, key=lambda r: (METHODS.index(r["method"]), "label" in r))
+
+
+def row_name(result: dict[str, Any]) -> str:
+    """A result's row in a table: its ``label``, else its method."""
+    return str(result.get("label") or result["method"])
 
 
 def table_columns(results: Sequence[dict[str, Any]]) -> list[str]:
@@ -112,7 +126,7 @@ def table_columns(results: Sequence[dict[str, Any]]) -> list[str]:
 def table_rows(results: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
     """The columns and one ``{"method": ..., column: value}`` row per result."""
     columns = table_columns(results)
-    rows = [{"method": r["method"], **{c: r.get(c) for c in columns}} for r in results]
+    rows = [{"method": row_name(r), **{c: r.get(c) for c in columns}} for r in results]
     return columns, rows
 
 

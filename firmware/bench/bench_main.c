@@ -1,16 +1,17 @@
 /* CLAE core benchmark: full steps of recorded robots on the Cortex-M4.
  *
- * For every input of bench_inputs.h (one robot, its neighbours, the obstacles, v*): a
- * fresh robot hears its neighbours and steps once (the actor runs, so the steering memory
- * is not the identity); its tick then jumps to action_repeat, which is what the
- * action_repeat - 1 held steps in between would leave (they change nothing else with the
- * same inputs). Then two measured steps, each between the markers clae_bench_mark(0) / (1)
- * whose executed instructions the benchmark script counts in the emulator's trace: a step
- * that runs the actor, then one that holds its params (one that runs it again when
- * action_repeat is 1). The outputs of each measured step go out over semihosting as hex
- * words: "out <2 i + measured step> <flags> <actions x4> <params x P> <fused x 3H>
- * <steered>". Then a check of the block tanh (clae_tanh4) against the scalar one
- * (clae_tanhf) on TANH_CHECK values: "tanh <values> <mismatches>" (bit patterns). */
+ * For every input of bench_inputs.h (one robot, its neighbours and their groups, the
+ * obstacles and cameras, its targets: goal, v*, s*, group): a fresh robot hears its
+ * neighbours and steps once (the actor runs, so the steering memory is not the identity);
+ * its tick then jumps to action_repeat, which is what the action_repeat - 1 held steps in
+ * between would leave (they change nothing else with the same inputs). Then two measured
+ * steps, each between the markers clae_bench_mark(0) / (1) whose executed instructions
+ * the benchmark script counts in the emulator's trace: a step that runs the actor, then
+ * one that holds its params (one that runs it again when action_repeat is 1). The outputs
+ * of each measured step go out over semihosting as hex words: "out <2 i + measured step>
+ * <flags> <actions x4> <params x P> <fused x 3H> <steered>". Then a check of the block
+ * tanh (clae_tanh4) against the scalar one (clae_tanhf) on TANH_CHECK values: "tanh
+ * <values> <mismatches>" (bit patterns). */
 #include <string.h>
 
 #include "bench_inputs.h"
@@ -21,6 +22,7 @@ static clae_robot_t robot;
 static clae_scratch_t scratch;
 static clae_output_t output;
 static clae_obstacles_t obstacles;
+static clae_cameras_t cameras;
 
 #define TANH_CHECK 1024
 
@@ -87,17 +89,20 @@ int main(void) {
     return 1;
   }
   clae_obstacles_set(&obstacles, &bench_obstacles[0][0], BENCH_NUM_OBSTACLES, BENCH_RADIUS);
+  clae_cameras_set(&cameras, &bench_cameras[0][0], BENCH_NUM_CAMERAS, BENCH_CAMERA_RADIUS);
   for (int i = 0; i < BENCH_NUM_INPUTS; ++i) {
     const bench_input_t *in = &bench_inputs[i];
     clae_robot_init(&robot, m, 0);
     for (int j = 0; j < BENCH_NUM_PEERS; ++j) {
-      clae_neighbors_update(&robot.neighbors, (uint8_t)j, in->peer_pos[j], in->peer_vel[j], 0);
+      clae_neighbors_update(&robot.neighbors, (uint8_t)j, in->peer_group[j], in->peer_pos[j],
+                            in->peer_vel[j], 0);
     }
-    clae_step(m, &robot, &in->self, &in->targets, &obstacles, 0, 1, &scratch, &output);
+    clae_step(m, &robot, &in->self, &in->targets, &obstacles, &cameras, 0, 1, &scratch, &output);
     robot.tick = m->steer ? m->steer->action_repeat : robot.tick;
     for (int measured = 0; measured < 2; ++measured) {
       clae_bench_mark(0);
-      clae_step(m, &robot, &in->self, &in->targets, &obstacles, 0, 1, &scratch, &output);
+      clae_step(m, &robot, &in->self, &in->targets, &obstacles, &cameras, 0, 1, &scratch,
+                &output);
       clae_bench_mark(1);
       report(2 * i + measured, m);
     }

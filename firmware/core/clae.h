@@ -4,6 +4,7 @@
 
 #include "clae_base.h"
 #include "clae_behavior.h"
+#include "clae_cameras.h"
 #include "clae_config.h"
 #include "clae_edit.h"
 #include "clae_math.h"

@@ -23,11 +23,12 @@
 #define CLAE_MAX_D_SAE 512        /* SAE latents */
 #define CLAE_MAX_LATENTS 16       /* selected latents k */
 #define CLAE_MAX_PARAMS 32        /* edit parameters P per robot */
-#define CLAE_MAX_HEAD_DIM 16      /* behavior head of the steering observation */
+#define CLAE_MAX_HEAD_DIM 32      /* behavior head of the steering observation (formation: 25) */
 #define CLAE_MAX_STEER_OBS (CLAE_MAX_HEAD_DIM + CLAE_MAX_LATENTS + CLAE_MAX_PARAMS)
 #define CLAE_MAX_STEER_HIDDEN 128 /* steering actor width */
 #define CLAE_MAX_PEERS 10         /* neighbour table entries per robot */
 #define CLAE_MAX_OBSTACLES 32     /* a-priori obstacle cylinders */
+#define CLAE_MAX_CAMERAS 8        /* a-priori surveillance cameras (camera head) */
 
 /* Observation constants of the simulator (clae_sdk/sim). */
 #define CLAE_NEIGHBOR_POS_CLIP 10.0f
@@ -36,6 +37,13 @@
 #define CLAE_SDF_OFFSET 0.1f
 #define CLAE_SDF_EMPTY 10.0f
 #define CLAE_DEFAULT_NEIGHBOR_TIMEOUT_MS 500u
+
+/* Behavior heads (plugins/clae-formation, plugins/clae-stealth). */
+#define CLAE_NUM_TEAMMATES 3        /* formation: the other 3 robots of a 4-robot group */
+#define CLAE_TEAMMATE_FEATURES 5    /* xy distance, relative xy position, relative xy velocity */
+#define CLAE_CAMERA_GRID_STEP 0.1f  /* camera head: offsets {-0.1, 0, 0.1} m (GRID_STEP) */
+#define CLAE_CAMERA_EMPTY 10.0f     /* camera head with no usable camera (nothing watches) */
+#define CLAE_DEFAULT_CAMERA_RADIUS 2.5f
 
 /* The Cortex-M4F block kernel (clae_kernel_m4.c): on for an ARMv7E-M hard-float build,
  * off elsewhere; -DCLAE_KERNEL_M4=0 forces the portable loop. */
@@ -56,6 +64,9 @@
 #define CLAE_FLAG_STEER_FALLBACK 0x0020u    /* steering not finite: unedited base policy */
 #define CLAE_FLAG_BASE_NONFINITE 0x0040u    /* base policy output not finite: motors off */
 #define CLAE_FLAG_STEER_OFF 0x0080u         /* steering disabled or not in the model */
+#define CLAE_FLAG_FEW_TEAMMATES 0x0100u     /* formation head: < 3 fresh teammates, zero rows */
+#define CLAE_FLAG_CAMERA_COUNT 0x0200u      /* camera count < 0 or > CLAE_MAX_CAMERAS */
+#define CLAE_FLAG_CAMERA_INVALID 0x0400u    /* a non-finite camera or radius was skipped */
 
 /* Model kinds (written by the exporter). */
 #define CLAE_EDIT_AFFINE 1
@@ -66,8 +77,8 @@
 #define CLAE_HEAD_GAUSSIAN 2
 #define CLAE_HEAD_GAUSSIAN_TANH 3
 #define CLAE_BEHAVIOR_VELOCITY 1
-#define CLAE_BEHAVIOR_FORMATION 2 /* reserved: no head yet (see clae_behavior.c) */
-#define CLAE_BEHAVIOR_CAMERA 3    /* reserved: no head yet (see clae_behavior.c) */
+#define CLAE_BEHAVIOR_FORMATION 2 /* the SDK's behavior "formation" */
+#define CLAE_BEHAVIOR_CAMERA 3    /* the SDK's behavior "stealth" (camera zones) */
 
 /* Steering-policy constants of the SDK (clae_sdk/steering/heads.py). */
 #define CLAE_BETA_EPS 1e-6f

@@ -35,8 +35,8 @@ static int pick_slot(const clae_neighbor_table_t *t, uint8_t id, uint32_t now_ms
   return free_slot >= 0 ? free_slot : oldest;
 }
 
-int clae_neighbors_update(clae_neighbor_table_t *t, uint8_t id, const float pos[3],
-                          const float vel[3], uint32_t now_ms) {
+int clae_neighbors_update(clae_neighbor_table_t *t, uint8_t id, uint8_t group,
+                          const float pos[3], const float vel[3], uint32_t now_ms) {
   if (!clae_all_finite(pos, 3) || !clae_all_finite(vel, 3)) {
     return -1;
   }
@@ -47,8 +47,13 @@ int clae_neighbors_update(clae_neighbor_table_t *t, uint8_t id, const float pos[
   }
   p->stamp_ms = now_ms;
   p->id = id;
+  p->group = group;
   p->used = 1;
   return 0;
+}
+
+int clae_neighbors_fresh(const clae_neighbor_table_t *t, const clae_peer_t *p, uint32_t now_ms) {
+  return p->used && now_ms - p->stamp_ms <= t->timeout_ms;
 }
 
 static float rank_key(const float dp[3], const float dv[3]) {
@@ -71,7 +76,7 @@ int clae_neighbors_block(clae_neighbor_table_t *t, const float pos[3], const flo
     if (!p->used) {
       continue;
     }
-    if (now_ms - p->stamp_ms > t->timeout_ms) {
+    if (!clae_neighbors_fresh(t, p, now_ms)) {
       p->used = 0; /* stale: dropped, never used */
       *flags |= CLAE_FLAG_NEIGHBOR_DROPPED;
       continue;

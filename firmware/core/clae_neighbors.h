@@ -1,4 +1,5 @@
-/* CLAE onboard core: the neighbour table of one robot and the 2-nearest selection. */
+/* CLAE onboard core: the neighbour table of one robot and the 2-nearest selection (the
+ * formation head reads its teammates from the same table, clae_behavior.c). */
 #ifndef CLAE_NEIGHBORS_H
 #define CLAE_NEIGHBORS_H
 
@@ -11,6 +12,7 @@ typedef struct {
   float vel[3];
   uint32_t stamp_ms; /* local receive time */
   uint8_t id;
+  uint8_t group;     /* formation group the peer broadcast (P2P group byte) */
   uint8_t used;      /* 0: free slot */
 } clae_peer_t;
 
@@ -22,10 +24,14 @@ typedef struct {
 /* Empty table with the given timeout (0: CLAE_DEFAULT_NEIGHBOR_TIMEOUT_MS). */
 void clae_neighbors_init(clae_neighbor_table_t *t, uint32_t timeout_ms);
 
-/* Store a neighbour's state received at now_ms: its own slot, else a free slot, else the
- * oldest. Returns 0, or -1 (table unchanged) if a value is not finite. */
-int clae_neighbors_update(clae_neighbor_table_t *t, uint8_t id, const float pos[3],
-                          const float vel[3], uint32_t now_ms);
+/* Store a neighbour's state (and formation group) received at now_ms: its own slot, else a
+ * free slot, else the oldest. Returns 0, or -1 (table unchanged) if a value is not finite. */
+int clae_neighbors_update(clae_neighbor_table_t *t, uint8_t id, uint8_t group,
+                          const float pos[3], const float vel[3], uint32_t now_ms);
+
+/* 1 if an entry is in use and not older than the table's timeout at now_ms (the one rule
+ * for stale entries: the 2-nearest block frees them, the formation head skips them). */
+int clae_neighbors_fresh(const clae_neighbor_table_t *t, const clae_peer_t *p, uint32_t now_ms);
 
 /* The 12-value block [dp, dv] of the best 2 neighbours of a robot at pos / vel, ranked as
  * the simulator does: |dp| + (dp / |dp|) . dv with |dp| floored at 0.01, dp = p_j - p_i,

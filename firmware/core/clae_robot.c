@@ -31,13 +31,11 @@ static void motors_off(float *actions) {
 /* The actor's params from the steering observation [head, l_S, unit(last params)]: into
  * r->held, and r->params as the next observation shows them (clamped, or the identity
  * when not finite: SteeringObservation.next_params). */
-static void run_actor(const clae_model_t *m, clae_robot_t *r, const clae_self_state_t *self,
-                      const clae_targets_t *targets, const clae_obstacles_t *obstacles,
+static void run_actor(const clae_model_t *m, clae_robot_t *r, const clae_head_input_t *in,
                       clae_scratch_t *w, clae_output_t *out) {
   const clae_steer_model_t *s = m->steer;
-  const clae_head_input_t in = {self->pos, self->vel, targets, &r->neighbors, obstacles};
   float *obs = w->steer_obs;
-  clae_behavior_head(s->behavior, &in, obs);
+  clae_behavior_head(s->behavior, in, obs, &out->flags);
   for (int i = 0; i < s->num_latents; ++i) {
     obs[s->head_dim + i] = out->selected[i];
   }
@@ -51,8 +49,7 @@ static void run_actor(const clae_model_t *m, clae_robot_t *r, const clae_self_st
   out->steered = 1;
 }
 
-static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_self_state_t *self,
-                       const clae_targets_t *targets, const clae_obstacles_t *obstacles,
+static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_head_input_t *in,
                        clae_scratch_t *w, clae_output_t *out) {
   const clae_steer_model_t *s = m->steer;
   const int d = m->sae->d_in, k = s->num_latents;
@@ -61,7 +58,7 @@ static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_self_s
     out->selected[i] = w->latents[m->sae->selected_only ? i : s->latents[i]];
   }
   if (r->tick % s->action_repeat == 0) {
-    run_actor(m, r, self, targets, obstacles, w, out);
+    run_actor(m, r, in, w, out);
   }
   r->tick++;
   memcpy(out->params, r->held, sizeof(float) * s->num_params);
@@ -79,7 +76,8 @@ static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_self_s
 
 uint32_t clae_step(const clae_model_t *m, clae_robot_t *r, const clae_self_state_t *self,
                    const clae_targets_t *targets, const clae_obstacles_t *obstacles,
-                   uint32_t now_ms, int steer, clae_scratch_t *w, clae_output_t *out) {
+                   const clae_cameras_t *cameras, uint32_t now_ms, int steer,
+                   clae_scratch_t *w, clae_output_t *out) {
   const int d = 3 * m->base->hidden;
   out->flags = 0;
   out->neighbors = 0;
@@ -101,7 +99,9 @@ uint32_t clae_step(const clae_model_t *m, clae_robot_t *r, const clae_self_state
                                 &out->flags);
   clae_base_features(m->base, out->obs, out->fused, &w->base);
   if (steer && m->steer && m->sae) {
-    steer_edit(m, r, self, targets, obstacles, w, out); /* writes every value of x' */
+    const clae_head_input_t in = {self->pos, self->vel, targets, &r->neighbors,
+                                  obstacles, cameras, now_ms};
+    steer_edit(m, r, &in, w, out); /* writes every value of x' */
   } else {
     memcpy(out->edited, out->fused, sizeof(float) * (size_t)d);
     out->flags |= CLAE_FLAG_STEER_OFF;

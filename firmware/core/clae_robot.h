@@ -61,11 +61,14 @@ void clae_robot_reset_params(clae_robot_t *r, const clae_model_t *m);
 
 /* One step; returns out->flags. With steer, the actor runs at the first steered step after
  * a reset and then every action_repeat-th step (ClosedLoopMethod's tick), its params held
- * in between. steer = 0 runs the unedited base policy (and resets the params memory and the
- * tick). Call clae_model_check once before the first step. */
+ * in between; the behavior head (and its flags: few teammates, camera count / invalid) is
+ * evaluated on those steps only. cameras may be NULL (no cameras: the camera head reads
+ * CLAE_CAMERA_EMPTY). steer = 0 runs the unedited base policy (and resets the params memory
+ * and the tick). Call clae_model_check once before the first step. */
 uint32_t clae_step(const clae_model_t *m, clae_robot_t *r, const clae_self_state_t *self,
                    const clae_targets_t *targets, const clae_obstacles_t *obstacles,
-                   uint32_t now_ms, int steer, clae_scratch_t *w, clae_output_t *out);
+                   const clae_cameras_t *cameras, uint32_t now_ms, int steer,
+                   clae_scratch_t *w, clae_output_t *out);
 
 /* Normalized motor force of an action: (clip(a, -1, 1) + 1) / 2; 0 if not finite. */
 float clae_action_to_force(float action);

@@ -10,6 +10,9 @@
 static clae_scratch_t scratch;
 static clae_robot_t swarm[CLAE_HOST_MAX_ROBOTS];
 static clae_obstacles_t obstacles;
+static clae_cameras_t cameras;
+static uint8_t swarm_group[CLAE_HOST_MAX_ROBOTS]; /* formation group of each robot */
+static float swarm_side[CLAE_HOST_MAX_ROBOTS];    /* s* of each robot */
 
 #define CLAE_HOST_DIMS 18
 
@@ -113,26 +116,78 @@ void clae_host_set_obstacles_raw(const float *xy, int32_t count, float radius) {
   obstacles.radius = radius;
 }
 
-/* n robots with empty neighbour tables and identity params. */
+/* Cameras shared by every robot, rows [count][4] (x, y, fx, fy); count is checked as
+ * documented; returns the flags. */
+uint32_t clae_host_set_cameras(const float *rows, int32_t count, float radius) {
+  return clae_cameras_set(&cameras, rows, count, radius);
+}
+
+/* Cameras stored as given, without the range check of clae_cameras_set. */
+void clae_host_set_cameras_raw(const float *rows, int32_t count, float radius) {
+  memset(&cameras, 0, sizeof cameras);
+  for (int32_t i = 0; i < count && i < CLAE_MAX_CAMERAS; ++i) {
+    memcpy(cameras.rows[i], rows + 4 * i, sizeof cameras.rows[i]);
+  }
+  cameras.count = count;
+  cameras.radius = radius;
+}
+
+/* n robots with empty neighbour tables and identity params, all in formation group 0 with
+ * s* = 0.5 m until clae_host_swarm_set_formation. */
 int clae_host_swarm_reset(int n, uint32_t timeout_ms) {
   if (n < 1 || n > CLAE_HOST_MAX_ROBOTS) {
     return -1;
   }
   for (int i = 0; i < n; ++i) {
     clae_robot_init(&swarm[i], clae_model(), timeout_ms);
+    swarm_group[i] = 0;
+    swarm_side[i] = 0.5f;
   }
   return 0;
+}
+
+/* Robot i's own formation group and s* (its targets; what it broadcasts in swarm_step). */
+void clae_host_swarm_set_formation(int i, int32_t group, float side) {
+  swarm_group[i] = (uint8_t)group;
+  swarm_side[i] = side;
 }
 
 /* Robot i's step counter of the steering policy (its action_repeat phase). */
 void clae_host_swarm_set_tick(int i, uint32_t tick) { swarm[i].tick = tick; }
 
-/* Robot i hears from robot j (its P2P broadcast) at now_ms. */
-int clae_host_swarm_hear(int i, int j, const float *pos, const float *vel, uint32_t now_ms) {
-  return clae_neighbors_update(&swarm[i].neighbors, (uint8_t)j, pos, vel, now_ms);
+/* Robot i hears from robot j of formation group `group` (its P2P broadcast) at now_ms. */
+int clae_host_swarm_hear(int i, int j, int32_t group, const float *pos, const float *vel,
+                         uint32_t now_ms) {
+  return clae_neighbors_update(&swarm[i].neighbors, (uint8_t)j, (uint8_t)group, pos, vel,
+                               now_ms);
 }
 
-/* One step of robot i: state pos/vel [3], rot [9], omega [3], goal/v_ref [3]. Outputs:
+static void targets_of(int i, const float *goal, const float *v_ref, clae_targets_t *t) {
+  memcpy(t->goal, goal, sizeof t->goal);
+  memcpy(t->v_ref, v_ref, sizeof t->v_ref);
+  t->side = swarm_side[i];
+  t->group = swarm_group[i];
+}
+
+/* The head of `behavior` (any id, not only the compiled model's) for robot i at pos / vel
+ * with goal / v_ref, its neighbour table as it is (nothing freed) and the shared cameras
+ * and obstacles: head [clae_behavior_head_dim], flags in *flags; returns the head size,
+ * or -1 if the core has no head for the id. */
+int clae_host_head(int behavior, int i, const float *pos, const float *vel, const float *goal,
+                   const float *v_ref, uint32_t now_ms, float *head, uint32_t *flags) {
+  clae_targets_t t;
+  targets_of(i, goal, v_ref, &t);
+  const clae_head_input_t in = {pos, vel, &t, &swarm[i].neighbors, &obstacles, &cameras,
+                                now_ms};
+  *flags = 0;
+  if (clae_behavior_head(behavior, &in, head, flags) != 0) {
+    return -1;
+  }
+  return clae_behavior_head_dim(behavior);
+}
+
+/* One step of robot i: state pos/vel [3], rot [9], omega [3], goal/v_ref [3] (group and s*
+ * from clae_host_swarm_set_formation; the shared obstacles and cameras). Outputs:
  * obs [40], fused / edited [3H], selected [k], params [P], actions [4], neighbours used,
  * steered (1 if the actor ran); returns flags. */
 uint32_t clae_host_robot_step(int i, const float *pos, const float *vel, const float *rot,
@@ -148,9 +203,8 @@ uint32_t clae_host_robot_step(int i, const float *pos, const float *vel, const f
   memcpy(s.vel, vel, sizeof s.vel);
   memcpy(s.rot, rot, sizeof s.rot);
   memcpy(s.omega, omega, sizeof s.omega);
-  memcpy(t.goal, goal, sizeof t.goal);
-  memcpy(t.v_ref, v_ref, sizeof t.v_ref);
-  clae_step(m, &swarm[i], &s, &t, &obstacles, now_ms, steer, &scratch, &out);
+  targets_of(i, goal, v_ref, &t);
+  clae_step(m, &swarm[i], &s, &t, &obstacles, &cameras, now_ms, steer, &scratch, &out);
   const int d = 3 * m->base->hidden;
   memcpy(obs, out.obs, sizeof out.obs);
   memcpy(fused, out.fused, sizeof(float) * (size_t)d);
@@ -165,7 +219,8 @@ uint32_t clae_host_robot_step(int i, const float *pos, const float *vel, const f
   return out.flags;
 }
 
-/* One step of the whole swarm (n robots, every robot hears every other at now_ms first):
+/* One step of the whole swarm (n robots, every robot hears every other, with its group, at
+ * now_ms first):
  * pos / vel / omega / goal / v_ref [n][3], rot [n][9]; outputs per robot as in
  * clae_host_robot_step, stacked; steered [n], flags [n]. */
 void clae_host_swarm_step(int n, const float *pos, const float *vel, const float *rot,
@@ -179,7 +234,7 @@ void clae_host_swarm_step(int n, const float *pos, const float *vel, const float
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       if (j != i) {
-        clae_host_swarm_hear(i, j, pos + 3 * j, vel + 3 * j, now_ms);
+        clae_host_swarm_hear(i, j, swarm_group[j], pos + 3 * j, vel + 3 * j, now_ms);
       }
     }
   }

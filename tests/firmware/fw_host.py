@@ -47,7 +47,14 @@ class HostCore:
         L.clae_host_set_obstacles.restype = ctypes.c_uint32
         L.clae_host_set_obstacles_raw.argtypes = [_F, ctypes.c_int32, ctypes.c_float]
         L.clae_host_swarm_reset.argtypes = [ctypes.c_int, ctypes.c_uint32]
-        L.clae_host_swarm_hear.argtypes = [ctypes.c_int, ctypes.c_int, _F, _F, ctypes.c_uint32]
+        L.clae_host_set_cameras.argtypes = [_F, ctypes.c_int32, ctypes.c_float]
+        L.clae_host_set_cameras.restype = ctypes.c_uint32
+        L.clae_host_set_cameras_raw.argtypes = [_F, ctypes.c_int32, ctypes.c_float]
+        L.clae_host_swarm_set_formation.argtypes = [ctypes.c_int, ctypes.c_int32, ctypes.c_float]
+        L.clae_host_swarm_hear.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int32, _F, _F,
+                                           ctypes.c_uint32]
+        L.clae_host_head.argtypes = [ctypes.c_int, ctypes.c_int] + [_F] * 4 + [
+            ctypes.c_uint32, _F, _U]
         L.clae_host_swarm_set_tick.argtypes = [ctypes.c_int, ctypes.c_uint32]
         L.clae_host_robot_step.argtypes = [ctypes.c_int] + [_F] * 6 + [
             ctypes.c_uint32, ctypes.c_int] + [_F] * 6 + [_I, _I]
@@ -106,11 +113,35 @@ class HostCore:
             return 0
         return int(self.lib.clae_host_set_obstacles(xy, count, radius))
 
+    def set_cameras(self, rows, count: int, radius: float, raw: bool = False) -> int:
+        """The cameras every robot sees, rows ``(x, y, fx, fy)``; returns the flags."""
+        rows = f32(np.zeros((1, 4)) if len(rows) == 0 else rows).reshape(-1)
+        if raw:
+            self.lib.clae_host_set_cameras_raw(rows, count, radius)
+            return 0
+        return int(self.lib.clae_host_set_cameras(rows, count, radius))
+
     def swarm_reset(self, n: int, timeout_ms: int = 0) -> None:
+        """n robots with empty tables, identity params, group 0 and s* = 0.5 m."""
         assert self.lib.clae_host_swarm_reset(n, timeout_ms) == 0
 
-    def hear(self, i: int, j: int, pos, vel, now_ms: int) -> int:
-        return self.lib.clae_host_swarm_hear(i, j, f32(pos), f32(vel), now_ms)
+    def set_formation(self, i: int, group: int, side: float) -> None:
+        """Robot i's own formation group and s* (what swarm_step broadcasts for it)."""
+        self.lib.clae_host_swarm_set_formation(i, group, side)
+
+    def hear(self, i: int, j: int, pos, vel, now_ms: int, group: int = 0) -> int:
+        return self.lib.clae_host_swarm_hear(i, j, group, f32(pos), f32(vel), now_ms)
+
+    def head(self, behavior: int, i: int, pos, vel, goal, v_ref=(0.0, 0.0, 0.0),
+             now_ms: int = 0) -> tuple[np.ndarray, int]:
+        """The C head of behavior id ``behavior`` for robot i (its neighbour table, the
+        shared cameras) and the flags it raised."""
+        head = np.zeros(64, np.float32)
+        flags = np.zeros(1, np.uint32)
+        dim = self.lib.clae_host_head(behavior, i, f32(pos), f32(vel), f32(goal), f32(v_ref),
+                                      now_ms, head, flags)
+        assert dim > 0, f"the core has no head for behavior id {behavior}"
+        return head[:dim], int(flags[0])
 
     def set_tick(self, i: int, tick: int) -> None:
         """Robot i's steered-step counter (the actor acts when tick % action_repeat == 0)."""

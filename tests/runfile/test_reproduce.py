@@ -13,15 +13,21 @@ from clae_sdk.steering.method_specs import METHODS
 ROWS = ["base", "sae", "fixed-scalar", "linear-probe", "multiplicative", "clae"]
 
 
-def test_the_shipped_velocity_runs_load_and_cover_every_method(tmp_path):
-    assert "velocity" in shipped_behaviors()
-    assert [p.stem for p in shipped_runs("velocity")][0] == "clae"
-    configs = load_runs("velocity", tmp_path)
+def test_every_table_has_shipped_run_files():
+    assert shipped_behaviors() == ["velocity", "formation", "stealth", "ablations"]
+
+
+@pytest.mark.parametrize("behavior", ["velocity", "formation", "stealth"])
+def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
+    assert [p.stem for p in shipped_runs(behavior)][0] == "clae"
+    configs = load_runs(behavior, tmp_path)
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(METHODS)
     first = configs[0]
     assert (first.sae.d_sae, first.probe.k, first.steer.total_steps) == (120, 8, 1_500_000)
     assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
+    for cfg in configs:
+        assert cfg.steer.behavior == behavior
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
     assert not any(tmp_path.iterdir())
@@ -85,3 +91,23 @@ def test_reproduce_names_the_behaviors_it_has(capsys):
     assert main(["reproduce", "nope", "--quick"]) == 2
     err = capsys.readouterr().err
     assert "no shipped runs for 'nope'" in err and "velocity" in err
+
+
+def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys):
+    """``clae reproduce formation`` then ``ablations`` next to it (what ``all`` does): the
+    ablations read the formation run's activations, SAE and probe, and their table has one
+    labelled row per design."""
+    root = tmp_path / "rep"
+    assert main(["reproduce", "formation", "--quick", "--out", str(root / "formation")]) == 0
+    assert main(["reproduce", "ablations", "--quick", "--out", str(root / "ablations")]) == 0
+    out = capsys.readouterr().out
+    assert "Ablations: formation" in out
+    table = json.loads((root / "ablations" / "table_ablations.json").read_text())
+    assert [r["method"] for r in table["rows"]] == [
+        "clae (Beta head)", "Gaussian head", "Gaussian-tanh head", "no SAE (raw activation)"]
+    raw = json.loads((root / "ablations" / "raw" / "steer" / "steer_config.json").read_text())
+    assert raw["num_params"] == 60 and len(raw["latents"]) == 30  # every raw dimension
+    head = json.loads((root / "ablations" / "gaussian" / "steer" / "train_config.json")
+                      .read_text())
+    assert head["head"] == "gaussian"
+    assert not (root / "ablations" / "clae" / "steer").exists()  # the formation run's policy

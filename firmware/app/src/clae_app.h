@@ -18,10 +18,12 @@
 typedef struct {
   uint8_t enable;      /* 1: the CLAE core flies the robot (force mode) */
   uint8_t steer;       /* 1: steering edits on; 0: the unedited base policy */
-  uint8_t behavior;    /* behavior id to steer (must be the compiled model's) */
+  uint8_t behavior;    /* behavior id to steer (must be the compiled model's): CLAE_BEHAVIOR_* */
   uint8_t target_src;  /* 0: goal / v* from params; 1: from the commander setpoint */
   float goal[3];
   float v_ref[3];
+  uint8_t group;       /* own formation group (formation head; broadcast by P2P) */
+  float side;          /* formation head: target square side s* (m) */
   uint16_t neighbor_timeout_ms;
   uint8_t p2p_divider; /* broadcast own state every N-th step */
   float land_speed;    /* m/s, descent with a good estimate */
@@ -30,6 +32,7 @@ typedef struct {
   float max_xy;        /* |x|, |y| beyond this: estimate lost */
   float max_z;
   float obstacle_radius;
+  float camera_radius; /* camera head: surveillance radius R (m) */
 } clae_app_settings_t;
 
 extern clae_app_settings_t clae_app_settings;
@@ -47,6 +50,7 @@ typedef struct {
   uint8_t neighbors;
   uint8_t mode;
   uint8_t obstacles;
+  uint8_t cameras;
 } clae_app_telemetry_t;
 
 extern clae_app_telemetry_t clae_app_telemetry;
@@ -80,12 +84,14 @@ void clae_app_get_command(clae_app_command_t *out);
 
 /* P2P: broadcast own state, queue received ones, move them into a neighbour table. */
 void clae_app_p2p_init(uint8_t own_id);
-void clae_app_p2p_broadcast(const float pos[3], const float vel[3]);
+void clae_app_p2p_broadcast(uint8_t group, const float pos[3], const float vel[3]);
 void clae_app_p2p_drain(clae_neighbor_table_t *table);
 
-/* A-priori obstacles uploaded over the app channel (see firmware/README.md). */
+/* A-priori obstacles and cameras uploaded over the app channel (see firmware/README.md). */
 void clae_app_obstacles_poll(void);
 const clae_obstacles_t *clae_app_obstacles(void);
 void clae_app_obstacles_set_radius(float radius);
+const clae_cameras_t *clae_app_cameras(void);
+void clae_app_cameras_set_radius(float radius);
 
 #endif

@@ -1,7 +1,7 @@
 /* CLAE steering app: the 100 Hz task running the core from the state estimate.
  *
  * Each step: take the controller's latest state snapshot, queued neighbour states and
- * uploaded obstacles; run clae_step; hand the motor forces to the controller; broadcast
+ * uploaded obstacles and cameras; run clae_step; hand the motor forces to the controller; broadcast
  * the own state; update the logs. The controller (clae_app_controller.c) applies the
  * forces at 1 kHz and owns every fallback. */
 #include <math.h>
@@ -39,11 +39,13 @@ static void self_from_snapshot(const clae_app_snapshot_t *s, clae_self_state_t *
 }
 
 /* Goal and v*: from the params, or from the commander's setpoint (position when absolute,
- * velocity when given) with target_src = 1. */
+ * velocity when given) with target_src = 1. The formation group and s*: from the params. */
 static void targets_from(const clae_app_snapshot_t *s, clae_targets_t *t) {
   const clae_app_settings_t *cfg = &clae_app_settings;
   memcpy(t->goal, cfg->goal, sizeof t->goal);
   memcpy(t->v_ref, cfg->v_ref, sizeof t->v_ref);
+  t->side = cfg->side;
+  t->group = cfg->group;
   if (cfg->target_src != 1) {
     return;
   }
@@ -86,7 +88,8 @@ static void run_step(const clae_model_t *m, const clae_app_snapshot_t *snap, uin
                                    ? clae_app_settings.neighbor_timeout_ms
                                    : CLAE_DEFAULT_NEIGHBOR_TIMEOUT_MS;
   const uint64_t start = usecTimestamp();
-  clae_step(m, &robot, &self, &targets, clae_app_obstacles(), now_ms, steer, &scratch, &output);
+  clae_step(m, &robot, &self, &targets, clae_app_obstacles(), clae_app_cameras(), now_ms, steer,
+            &scratch, &output);
   const uint32_t spent = (uint32_t)(usecTimestamp() - start);
   clae_app_telemetry.step_us = spent;
   if (output.steered) {
@@ -137,7 +140,7 @@ void appMain(void) {
       const float vel[3] = {snap.state.velocity.x, snap.state.velocity.y,
                             snap.state.velocity.z};
       if (isfinite(pos[0]) && isfinite(pos[1]) && isfinite(pos[2])) {
-        clae_app_p2p_broadcast(pos, vel);
+        clae_app_p2p_broadcast(clae_app_settings.group, pos, vel);
       }
     }
   }

@@ -1,7 +1,8 @@
 /* CLAE steering app: neighbour states over the Crazyflie's peer-to-peer radio broadcast.
  *
  * Packet (P2P port CLAE_P2P_PORT, 28 bytes, little endian): magic 0xC1, version 1, sender
- * id (low byte of the radio address), group (reserved for a formation head, 0), position
+ * id (low byte of the radio address), the sender's formation group (param clae.group; the
+ * formation head's teammates are the neighbours of the robot's own group), position
  * x y z and velocity x y z as float32 (world frame, m and m/s). The radio-task callback
  * only queues valid packets; the app task moves them into the neighbour table, stamped
  * with the local receive time, so stale neighbours age out there. */
@@ -31,6 +32,7 @@ typedef struct {
   float vel[3];
   uint32_t stamp_ms;
   uint8_t id;
+  uint8_t group;
 } clae_p2p_entry_t;
 
 static clae_p2p_entry_t inbox[CLAE_P2P_INBOX];
@@ -55,6 +57,7 @@ static void received(P2PPacket *packet) {
   memcpy(slot->vel, msg.vel, sizeof slot->vel);
   slot->stamp_ms = now;
   slot->id = msg.id;
+  slot->group = msg.group;
   if (inbox_count < CLAE_P2P_INBOX) {
     inbox_count++;
   } else {
@@ -68,8 +71,8 @@ void clae_app_p2p_init(uint8_t own_id) {
   p2pRegisterCB(received);
 }
 
-void clae_app_p2p_broadcast(const float pos[3], const float vel[3]) {
-  clae_p2p_state_t msg = {CLAE_P2P_MAGIC, CLAE_P2P_VERSION, own, 0, {0}, {0}};
+void clae_app_p2p_broadcast(uint8_t group, const float pos[3], const float vel[3]) {
+  clae_p2p_state_t msg = {CLAE_P2P_MAGIC, CLAE_P2P_VERSION, own, group, {0}, {0}};
   memcpy(msg.pos, pos, sizeof msg.pos);
   memcpy(msg.vel, vel, sizeof msg.vel);
   outgoing.port = CLAE_P2P_PORT;
@@ -91,6 +94,7 @@ void clae_app_p2p_drain(clae_neighbor_table_t *table) {
   taskEXIT_CRITICAL();
   for (uint32_t i = 0; i < n; ++i) {
     /* non-finite states are refused by the table */
-    clae_neighbors_update(table, batch[i].id, batch[i].pos, batch[i].vel, batch[i].stamp_ms);
+    clae_neighbors_update(table, batch[i].id, batch[i].group, batch[i].pos, batch[i].vel,
+                          batch[i].stamp_ms);
   }
 }

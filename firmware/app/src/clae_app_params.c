@@ -11,6 +11,8 @@ clae_app_settings_t clae_app_settings = {
     .target_src = 0,
     .goal = {0.0f, 0.0f, 1.0f},
     .v_ref = {0.0f, 0.0f, 0.0f},
+    .group = 0,
+    .side = 0.5f,
     .neighbor_timeout_ms = CLAE_DEFAULT_NEIGHBOR_TIMEOUT_MS,
     .p2p_divider = 2,
     .land_speed = 0.3f,
@@ -19,12 +21,17 @@ clae_app_settings_t clae_app_settings = {
     .max_xy = 5.0f,
     .max_z = 4.0f,
     .obstacle_radius = 0.3f,
+    .camera_radius = CLAE_DEFAULT_CAMERA_RADIUS,
 };
 
 clae_app_telemetry_t clae_app_telemetry;
 
 static void radius_changed(void) {
   clae_app_obstacles_set_radius(clae_app_settings.obstacle_radius);
+}
+
+static void camera_radius_changed(void) {
+  clae_app_cameras_set_radius(clae_app_settings.camera_radius);
 }
 
 PARAM_GROUP_START(clae)
@@ -38,6 +45,8 @@ PARAM_ADD(PARAM_FLOAT, goalZ, &clae_app_settings.goal[2])
 PARAM_ADD(PARAM_FLOAT, vrefX, &clae_app_settings.v_ref[0])
 PARAM_ADD(PARAM_FLOAT, vrefY, &clae_app_settings.v_ref[1])
 PARAM_ADD(PARAM_FLOAT, vrefZ, &clae_app_settings.v_ref[2])
+PARAM_ADD(PARAM_UINT8, group, &clae_app_settings.group)
+PARAM_ADD(PARAM_FLOAT, side, &clae_app_settings.side)
 PARAM_ADD(PARAM_UINT16, nbrTmo, &clae_app_settings.neighbor_timeout_ms)
 PARAM_ADD(PARAM_UINT8, p2pDiv, &clae_app_settings.p2p_divider)
 PARAM_ADD(PARAM_FLOAT, landVz, &clae_app_settings.land_speed)
@@ -46,6 +55,8 @@ PARAM_ADD(PARAM_FLOAT, landSec, &clae_app_settings.land_seconds)
 PARAM_ADD(PARAM_FLOAT, maxXY, &clae_app_settings.max_xy)
 PARAM_ADD(PARAM_FLOAT, maxZ, &clae_app_settings.max_z)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, obsR, &clae_app_settings.obstacle_radius, radius_changed)
+PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, camR, &clae_app_settings.camera_radius,
+                        camera_radius_changed)
 PARAM_GROUP_STOP(clae)
 
 LOG_GROUP_START(claeEdit)
@@ -94,4 +105,5 @@ LOG_ADD(LOG_UINT32, flags, &clae_app_telemetry.flags)
 LOG_ADD(LOG_UINT8, mode, &clae_app_telemetry.mode)
 LOG_ADD(LOG_UINT8, nbrs, &clae_app_telemetry.neighbors)
 LOG_ADD(LOG_UINT8, obstacles, &clae_app_telemetry.obstacles)
+LOG_ADD(LOG_UINT8, cameras, &clae_app_telemetry.cameras)
 LOG_GROUP_STOP(claeCtl)

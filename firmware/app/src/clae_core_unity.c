@@ -2,6 +2,7 @@
  * EXTRA_CFLAGS) compiled as one unit inside the firmware's Kbuild tree. */
 #include "clae_base.c"
 #include "clae_behavior.c"
+#include "clae_cameras.c"
 #include "clae_edit.c"
 #include "clae_kernel_m4.c"
 #include "clae_math.c"
