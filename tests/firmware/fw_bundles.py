@@ -11,7 +11,6 @@ from clae_sdk.export.limits import BEHAVIORS
 from clae_sdk.policies.checkpoint import SHIPPED_DIR
 
 ARTIFACTS = SHIPPED_DIR.parent
-HEAD_DIM = BEHAVIORS["velocity"][1]  # the velocity behavior's head
 
 
 def shipped_steering_bundles(root: Path = ARTIFACTS) -> list[Path]:
@@ -19,6 +18,11 @@ def shipped_steering_bundles(root: Path = ARTIFACTS) -> list[Path]:
     policy: the parent of every ``steer/actor`` directory, at any depth."""
     return sorted(p.parent.parent for p in root.rglob("actor")
                   if p.is_dir() and p.parent.name == "steer")
+
+
+def bundle_behavior(bundle: Path) -> str:
+    """The behavior a bundle's steering policy was trained for (steer_config.json)."""
+    return json.loads((bundle / "steer" / "steer_config.json").read_text())["behavior"]
 
 
 # the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 8
@@ -56,6 +60,20 @@ RANDOM = {
                                            "latents": (3, 50, 101), "seed": 1},
     "random-affine-gaussian": {"head": "gaussian", "latents": (0, 7), "d_sae": 64, "seed": 2},
     "random-near-identity": {"near_identity": True, "latents": (3, 20, 33, 47), "seed": 3},
+    # the formation (25-value head) and stealth (18) behaviors: the shipped layout, near the
+    # identity edit (their closed-loop episodes before a bundle of theirs ships), and random
+    # edits of other forms and heads
+    "random-formation-errpres": {"behavior": "formation", "latents": LAYOUT_LATENTS,
+                                 "splice": "error_preserving", "action_repeat": 10,
+                                 "near_identity": True, "seed": 6},
+    "random-stealth-errpres": {"behavior": "stealth", "latents": LAYOUT_LATENTS,
+                               "splice": "error_preserving", "action_repeat": 10,
+                               "near_identity": True, "seed": 7},
+    "random-formation-tanh": {"behavior": "formation", "head": "gaussian_tanh",
+                              "latents": (1, 17, 90), "seed": 8},
+    "random-stealth-multiplicative-gaussian": {"behavior": "stealth", "edit": "multiplicative",
+                                               "head": "gaussian", "latents": (5, 30, 64, 99),
+                                               "splice": "error_preserving", "seed": 9},
 }
 SHIPPED = {f"shipped-{p.relative_to(ARTIFACTS).as_posix()}": p
            for p in shipped_steering_bundles()}
@@ -81,9 +99,11 @@ def _exact_sae(sae, gen: torch.Generator) -> None:
 def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
                   splice: str = "reconstruction", latents: tuple[int, ...] = (9, 13, 82, 6),
                   d_sae: int = 120, seed: int = 0, near_identity: bool = False,
-                  action_repeat: int | None = None, sae_from: str | None = None) -> Path:
+                  action_repeat: int | None = None, sae_from: str | None = None,
+                  behavior: str = "velocity") -> Path:
     """A run-like bundle on the shipped base policy: a random StandardSAE 30 -> d_sae and a
-    random steering policy whose edits and observation norm are far from trivial.
+    random steering policy whose edits and observation norm are far from trivial, for
+    ``behavior`` (its head size from clae_sdk/export/limits.py).
 
     ``near_identity``: an SAE that reconstructs exactly and a steering policy that starts
     at the identity edit and moves gently around it (drones fly like the base policy, so a
@@ -94,13 +114,13 @@ def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
     with torch.random.fork_rng():  # module initialisers draw from the global generator
         torch.manual_seed(seed)
         return _write_random_bundle(root, edit, head, splice, latents, d_sae, seed,
-                                    near_identity, action_repeat, sae_from)
+                                    near_identity, action_repeat, sae_from, behavior)
 
 
 def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
                          latents: tuple[int, ...], d_sae: int, seed: int,
                          near_identity: bool, action_repeat: int | None,
-                         sae_from: str | None) -> Path:
+                         sae_from: str | None, behavior: str) -> Path:
     from clae_sdk.plugins import get
     from clae_sdk.sae import StandardSAE, StandardSAEConfig
     from clae_sdk.sae.io import save_sae
@@ -123,7 +143,8 @@ def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
     form = get("edit_forms", edit)
     k = len(latents)
     low, high = form.bounds(k)
-    obs_dim = HEAD_DIM + k + form.num_params(k)
+    head_dim = BEHAVIORS[behavior][1]
+    obs_dim = head_dim + k + form.num_params(k)
     start = form.identity(k) if near_identity else None
     actor = ActorCritic(obs_dim, low, high, head, start=start)
     with torch.no_grad():
@@ -140,9 +161,9 @@ def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
             norm.var.copy_(0.2 + torch.rand(obs_dim, generator=gen) * 4)
     save_actor(actor, root / "steer" / "actor")
     (root / "probe.json").write_text(json.dumps({"selected": list(latents)}))
-    record = {"behavior": "velocity", "edit": edit, "sae": sae_from or "/nowhere/sae",
+    record = {"behavior": behavior, "edit": edit, "sae": sae_from or "/nowhere/sae",
               "latents": list(latents), "policy": "base", "point": "fused", "splice": splice,
-              "obs_dim": obs_dim, "head_dim": HEAD_DIM, "num_params": form.num_params(k)}
+              "obs_dim": obs_dim, "head_dim": head_dim, "num_params": form.num_params(k)}
     if action_repeat is not None:
         record["action_repeat"] = action_repeat
     (root / "steer" / "steer_config.json").write_text(json.dumps(record, indent=2))

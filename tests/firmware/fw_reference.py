@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import torch
 
@@ -57,13 +59,50 @@ def random_params(bundle, n: int, seed: int = 0) -> torch.Tensor:
     return params
 
 
+@lru_cache(maxsize=None)
+def recorded_heads(behavior_name: str, steps: int = 160, seed: int = 11) -> torch.Tensor:
+    """[steps x 4 x 8, head_dim] the SDK's heads of a behavior along a base-policy rollout
+    of its scenario (4 envs x 8 drones, noise off)."""
+    from clae_sdk.behavior import behavior_generator, reset_behavior
+    from clae_sdk.plugins import get
+    from clae_sdk.policies.checkpoint import SHIPPED_DIR, load_policy
+    from clae_sdk.sim.core import Simulator
+
+    policy = load_policy(SHIPPED_DIR)
+    behavior = get("behaviors", behavior_name)
+    sim = Simulator(4, 8, behavior.scenario, noise=False, seed=seed)
+    context = reset_behavior(behavior, sim.state, sim.world, behavior_generator(seed))
+    heads = []
+    with torch.no_grad():
+        for _ in range(steps):
+            heads.append(behavior.head(sim.state, context).reshape(-1, behavior.head_dim))
+            sim.step(policy(sim.obs))
+    return torch.cat(heads).float()
+
+
+def behavior_heads(behavior_name: str, n: int, seed: int = 0) -> torch.Tensor:
+    """[n, head_dim]: recorded heads (recorded_heads), then random ones drawn around them
+    (twice the recorded spread per feature) for the remaining rows."""
+    recorded = recorded_heads(behavior_name)[:n]
+    extra = n - len(recorded)
+    if extra <= 0:
+        return recorded
+    gen = torch.Generator().manual_seed(seed)
+    spread = 2.0 * recorded.std(0).clamp_min(0.05)
+    random = recorded.mean(0) + spread * torch.randn(extra, recorded.shape[1], generator=gen)
+    return torch.cat([recorded, random])
+
+
 @torch.no_grad()
 def steering_obs(bundle, recording, latents: torch.Tensor, seed: int = 0) -> torch.Tensor:
-    """[len(latents), obs_dim]: velocity heads [v - v*, p, g] of the recorded states, then
-    of random states for the remaining rows; the given selected latents; unit-box params
-    in [-0.1, 1.1]."""
+    """[len(latents), obs_dim]: the heads of the bundle's behavior (velocity: [v - v*, p, g]
+    of the recorded states, then of random states for the remaining rows; the others:
+    behavior_heads); the given selected latents; unit-box params in [-0.1, 1.1]."""
     n = len(latents)
     gen = torch.Generator().manual_seed(seed)
+    if bundle.steer.behavior != "velocity":
+        unit = -0.1 + 1.2 * torch.rand(n, bundle.steer.actor.action_dim, generator=gen)
+        return torch.cat([behavior_heads(bundle.steer.behavior, n, seed), latents, unit], -1)
     vel, pos = recording.vel.reshape(-1, 3), recording.pos.reshape(-1, 3)
     goals = recording.goals.unsqueeze(0).expand(recording.pos.shape).reshape(-1, 3)
     v_ref = recording.v_ref.reshape(-1, 3)

@@ -1,11 +1,15 @@
 """A 15 s closed-loop episode with the C core in place of the torch models stays within
-1 cm of the torch trajectory (1 env x 8 drones, noise off, o_random).
+1 cm of the torch trajectory (1 env x 8 drones, noise off, in the bundle's behavior's
+scenario: o_random for velocity, square_to_square for formation, cameras for stealth).
 
 The torch side is the SDK's ClosedLoopMethod with the bundle's action_repeat (the actor
-every K-th step, its params held in between); the C core does the same on its own tick.
-Bundles: every shipped steering bundle; before any ships, the random bundle of their
-layout and shapes (layout-velocity-clae: k = 8, error preserving, action_repeat 10). The
-per-step comparison with ClosedLoopMethod (test_fw_step.py) covers the other bundles.
+every K-th step, its params held in between); the C core does the same on its own tick,
+its formation teammates from the neighbour table (with the P2P group ids), its cameras
+from the world. Bundles: every shipped steering bundle; for each behavior with a C head
+that has no shipped bundle yet, a random bundle of the shipped layout and shapes (k = 8,
+error preserving, action_repeat 10: layout-velocity-clae, random-formation-errpres,
+random-stealth-errpres). The per-step comparison with ClosedLoopMethod
+(test_fw_step.py) covers the other bundles.
 
 Which episode: a contact (drone-drone, obstacle, wall or floor) turns float differences
 of 1e-6 into centimetres, so the comparison is made on a contact-free torch episode. The
@@ -16,8 +20,8 @@ from __future__ import annotations
 
 import pytest
 import torch
-from fw_bundles import SHIPPED
-from fw_rollout import CSwarm, new_sim, torch_loop
+from fw_bundles import SHIPPED, bundle_behavior
+from fw_rollout import CSwarm, bundle_sim, reference_velocity, torch_loop
 
 EPISODE_STEPS = 1500  # 15 s at 100 Hz
 SEEDS = (5, 6, 7, 8, 9, 10, 11, 12)
@@ -29,7 +33,7 @@ CONTACTS = ("new_drone_collision", "new_obstacle_collision", "new_wall_contact",
 @torch.no_grad()
 def _torch_episode(bundle, seed: int) -> tuple[torch.Tensor, int]:
     """Positions [T, N, 3] of the torch closed loop and its number of new contacts."""
-    sim = new_sim(seed)
+    sim = bundle_sim(bundle, seed)
     method, _, context = torch_loop(bundle, sim, seed)
     positions, contacts = [], 0
     for _ in range(EPISODE_STEPS):
@@ -52,13 +56,13 @@ def contact_free_episode(bundle) -> tuple[int, torch.Tensor]:
 
 @torch.no_grad()
 def _c_positions(compiled, seed: int) -> torch.Tensor:
-    sim = new_sim(seed)
+    sim = bundle_sim(compiled.bundle, seed)
     _, behavior, context = torch_loop(compiled.bundle, sim, seed)
-    swarm = CSwarm(compiled.core, sim)
+    swarm = CSwarm(compiled.core, sim, context)
     repeat = compiled.bundle.steer.action_repeat
     positions, params = [], []
     for tick in range(EPISODE_STEPS):
-        out = swarm.step(sim, behavior.reference_velocity(sim.state, context), tick)
+        out = swarm.step(sim, reference_velocity(behavior, sim.state, context), tick)
         assert (out["flags"] & 0x0061 == 0).all()  # no invalid state, fallback or motors off
         assert (out["steered"] == int(tick % repeat == 0)).all()
         sim.step(torch.from_numpy(out["actions"]).unsqueeze(0))
@@ -70,7 +74,11 @@ def _c_positions(compiled, seed: int) -> torch.Tensor:
     return torch.stack(positions)
 
 
-CLOSED_LOOP = list(SHIPPED) or ["layout-velocity-clae"]
+# before a behavior's first bundle ships: a random one of the shipped layout
+UNSHIPPED = {"velocity": "layout-velocity-clae", "formation": "random-formation-errpres",
+             "stealth": "random-stealth-errpres"}
+CLOSED_LOOP = list(SHIPPED) + [name for behavior, name in UNSHIPPED.items()
+                               if behavior not in {bundle_behavior(p) for p in SHIPPED.values()}]
 
 
 @pytest.mark.parametrize("name", CLOSED_LOOP)

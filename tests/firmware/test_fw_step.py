@@ -7,7 +7,7 @@ from collections import defaultdict
 
 import torch
 from fw_reference import POINT, TOL, max_err
-from fw_rollout import CSwarm, new_sim, torch_loop
+from fw_rollout import CSwarm, bundle_sim, new_sim, reference_velocity, torch_loop
 
 STEPS = 250
 
@@ -32,18 +32,20 @@ def test_unsteered_step_is_the_base_policy(compiled):
 
 def test_steered_step_follows_the_closed_loop_method(steering):
     """Step by step against ClosedLoopMethod: the actor runs on the same ticks (every
-    action_repeat-th step) on the same observation, its params are held in between."""
+    action_repeat-th step) on the same observation, its params are held in between. In
+    the bundle's behavior's scenario: the head from the neighbour table with groups
+    (formation, square_to_square) or from the world's cameras (stealth, cameras)."""
     bundle = steering.bundle
-    sim = new_sim(seed=3)
+    sim = bundle_sim(bundle, seed=3)
     method, behavior, context = torch_loop(bundle, sim, seed=3)
-    swarm = CSwarm(steering.core, sim)
+    swarm = CSwarm(steering.core, sim, context)
     head, k = behavior.head_dim, len(bundle.steer.latents)
     repeat = bundle.steer.action_repeat
     assert steering.core.dims["action_repeat"] == repeat
     errors = defaultdict(float)
     for tick in range(STEPS):
         state, obs = sim.state, sim.obs
-        v_ref = behavior.reference_velocity(state, context)
+        v_ref = reference_velocity(behavior, state, context)
         out = swarm.step(sim, v_ref, tick)
         with torch.no_grad():
             steer_obs = method.observation(state, obs, context, method.params)[0]
