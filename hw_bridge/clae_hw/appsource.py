@@ -23,6 +23,9 @@ from clae_hw.toc import (
     MAX_NAME_BYTES,
     PARAM_FLAG_NAMES,
     PARAM_TYPE_NAMES,
+    STANDARD_LOGS,
+    STANDARD_PARAMS,
+    Toc,
     TocEntry,
 )
 
@@ -80,29 +83,33 @@ def _call_args(text: str, start: int) -> tuple[list[str], int]:
     return args, i + 1
 
 
-def _constants(source: Path) -> dict[str, str]:
-    """``#define`` and enum constants of the headers next to the source and in the core."""
+def _collect_constants(text: str, found: dict[str, str]) -> None:
+    """Add the ``#define`` and enum constants of one (comment-free) C text."""
+    for name, value in _DEFINE.findall(text):
+        found.setdefault(name, value)
+    for body in _ENUM.findall(text):
+        counter = -1
+        for item in body.split(","):
+            if not item.strip():
+                continue
+            name, _, value = item.partition("=")
+            resolved = _number(value, found) if value.strip() else None
+            counter = int(resolved) if resolved is not None else counter + 1
+            found.setdefault(name.strip(), str(counter))
+
+
+def _constants(source: Path, text: str) -> dict[str, str]:
+    """Constants of the source, the headers next to it and the core's headers."""
     found: dict[str, str] = {}
-    dirs = [source.parent, source.parents[2] / "core" if len(source.parents) > 2 else None]
-    for folder in dirs:
-        if folder is None or not folder.is_dir():
-            continue
-        for header_file in sorted(folder.glob("*.h")):
-            text = strip_comments(header_file.read_text(errors="replace"))
-            for name, value in _DEFINE.findall(text):
-                found.setdefault(name, value)
-            for body in _ENUM.findall(text):
-                counter = -1
-                for item in body.split(","):
-                    if not item.strip():
-                        continue
-                    name, _, value = item.partition("=")
-                    if value.strip():
-                        resolved = _number(value.strip(), found)
-                        counter = int(resolved) if resolved is not None else counter + 1
-                    else:
-                        counter += 1
-                    found.setdefault(name.strip(), str(counter))
+    _collect_constants(text, found)
+    folders = [source.parent]
+    if len(source.parents) > 2:
+        folders.append(source.parents[2] / "core")
+    for folder in folders:
+        if folder.is_dir():
+            for header_file in sorted(folder.glob("*.h")):
+                _collect_constants(strip_comments(header_file.read_text(errors="replace")),
+                                   found)
     return found
 
 
@@ -213,7 +220,7 @@ def parse_app_source(path: Path | str | None = None) -> AppDeclarations:
         raise FileNotFoundError(
             f"firmware app params source {source} not found (set ${SOURCE_ENV} to its path)")
     text = strip_comments(source.read_text(errors="replace"))
-    constants = _constants(source)
+    constants = _constants(source, text)
     inits = _initializers(text)
     out = AppDeclarations()
     group: dict[str, str | None] = {"PARAM": None, "LOG": None}
@@ -250,3 +257,22 @@ def parse_app_source(path: Path | str | None = None) -> AppDeclarations:
         entry = TocEntry(grp, args[1], type_byte, default)
         (out.params if family == "PARAM" else out.logs).append(entry)
     return out
+
+
+@dataclass(frozen=True)
+class FirmwareTocs:
+    """The param and log TOCs a software Crazyflie serves, and the parser's warnings."""
+
+    params: Toc
+    logs: Toc
+    warnings: tuple[str, ...] = ()
+
+
+def load_tocs(path: Path | str | None = None) -> FirmwareTocs:
+    """The standard firmware variables (``stateEstimate.*``, ``pm.vbat``,
+    ``commander.enHighLevel``, ``stabilizer.controller``) followed by the app's, read from
+    its source now (``default_source()`` unless ``path`` is given)."""
+    app = parse_app_source(path)
+    return FirmwareTocs(params=Toc([*STANDARD_PARAMS, *app.params], "param"),
+                        logs=Toc([*STANDARD_LOGS, *app.logs], "log"),
+                        warnings=tuple(app.warnings))

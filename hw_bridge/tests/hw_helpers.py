@@ -1,0 +1,81 @@
+"""Helpers of the hw_bridge tests: free UDP ports (19870 and up, never reused in a
+session), a watchdog for every blocking cflib call, polling, closing cflib links."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+TEST_BASE_PORT = 19870
+_next_port = [TEST_BASE_PORT]
+
+
+def _udp_free(port: int) -> bool:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind(("127.0.0.1", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        probe.close()
+
+
+def free_ports(n: int) -> int:
+    """The first of ``n`` consecutive free UDP ports at or above the last one handed out."""
+    port = _next_port[0]
+    while not all(_udp_free(port + i) for i in range(n)):
+        port += 1
+        if port > 60000:
+            raise RuntimeError("no free UDP ports")
+    _next_port[0] = port + n
+    return port
+
+
+def watchdog(fn: Callable[..., Any], timeout: float, *args: Any, what: str = "") -> Any:
+    """Run ``fn(*args)`` in a daemon thread; fail the test if it takes longer than
+    ``timeout`` s (cflib's ``open_link`` can block forever); re-raise what it raised."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn(*args)
+        except BaseException as exc:  # handed to the test thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, daemon=True, name=f"watchdog:{what or fn}")
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        pytest.fail(f"{what or getattr(fn, '__name__', fn)} did not return within {timeout} s")
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, step: float = 0.01) -> bool:
+    """Poll ``predicate`` until it is true or ``timeout`` s pass; its last value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(step)
+    return predicate()
+
+
+def close_all(links: list[SyncCrazyflie]) -> None:
+    """Close cflib links in parallel (each ``close_link`` waits up to 1 s for cflib's
+    incoming-packet thread), under a watchdog."""
+    threads = [threading.Thread(target=scf.close_link, daemon=True) for scf in links]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(10.0)
+        if thread.is_alive():
+            pytest.fail("close_link did not return within 10 s")
