@@ -3,8 +3,8 @@
 Every test runs over the shipped base policy, every shipped steering bundle
 (``clae_sdk/artifacts/**/steer/actor``, at any depth) and random bundles built here: the
 shipped velocity bundles' layout and shapes (``layout-*``) and others that exercise each
-edit form, splice and head, so the C-vs-torch comparison runs before any steering policy
-ships.
+edit form, splice, head and behavior (formation, stealth), so the C-vs-torch comparison
+runs before any steering policy ships.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """Inputs for the Cortex-M4 benchmark and the host results they must reproduce: the
-robots of a simulator state (o_random, noise off) after some base-policy flight."""
+robots of a simulator state (o_random, or a formation / camera scenario; noise off) after
+some base-policy flight."""
 
 from __future__ import annotations
 
@@ -16,31 +17,38 @@ from clae_sdk.sim.core import Simulator
 
 
 @torch.no_grad()
-def recorded_robots(seed: int = 5, steps: int = 200, drones: int = 8) -> dict:
-    """Every robot of one mid-flight state: own state, goal, v*, the others, obstacles."""
+def recorded_robots(seed: int = 5, steps: int = 200, drones: int = 8,
+                    scenario: str = "o_random") -> dict:
+    """Every robot of one mid-flight state: own state, goal, v*, formation group (0 without)
+    and s* = 0.5 m, the others and their groups, the obstacles and cameras (none without)."""
     policy = load_policy(SHIPPED_DIR)
-    sim = Simulator(1, drones, "o_random", noise=False, seed=seed)
+    sim = Simulator(1, drones, scenario, noise=False, seed=seed)
     behavior = get("behaviors", "velocity")
     context = reset_behavior(behavior, sim.state, sim.world, behavior_generator(seed))
     for _ in range(steps):
         sim.step(policy(sim.obs))
-    s = sim.state
+    s, world = sim.state, sim.world
     v_ref = behavior.reference_velocity(s, context)[0]
+    groups = np.zeros(drones, int) if world.groups is None else world.groups.numpy()
     robots = []
     for i in range(drones):
         others = [j for j in range(drones) if j != i]
         robots.append({"pos": s.pos[0, i].numpy(), "vel": s.vel[0, i].numpy(),
                        "rot": s.rot[0, i].reshape(9).numpy(), "omega": s.omega[0, i].numpy(),
                        "goal": s.goals[0, i].numpy(), "v_ref": v_ref[i].numpy(),
+                       "group": int(groups[i]), "side": 0.5,
                        "peer_pos": s.pos[0, others].numpy(),
-                       "peer_vel": s.vel[0, others].numpy()})
+                       "peer_vel": s.vel[0, others].numpy(), "peer_group": groups[others]})
+    cameras = np.zeros((0, 4)) if world.cameras is None else world.cameras[0].numpy()
     return {"robots": robots, "obstacles": s.obstacles[0].numpy(),
-            "radius": float(s.obstacle_radius)}
+            "radius": float(s.obstacle_radius), "cameras": cameras,
+            "camera_radius": float(world.camera_radius)}
 
 
 def write_inputs(directory: Path, recorded: dict) -> Path:
     return write_bench_inputs(directory, recorded["robots"], recorded["obstacles"],
-                              recorded["radius"])
+                              recorded["radius"], recorded["cameras"],
+                              recorded["camera_radius"])
 
 
 def host_results(core, recorded: dict) -> list[tuple[np.ndarray, int]]:
@@ -49,11 +57,14 @@ def host_results(core, recorded: dict) -> list[tuple[np.ndarray, int]]:
     and stepped once, with its tick moved to action_repeat (firmware/bench/bench_main.c),
     the next two steps (the actor's, then a held one when action_repeat > 1)."""
     core.set_obstacles(recorded["obstacles"], len(recorded["obstacles"]), recorded["radius"])
+    core.set_cameras(recorded["cameras"], len(recorded["cameras"]), recorded["camera_radius"])
     rows = []
     for robot in recorded["robots"]:
         core.swarm_reset(1)
-        for j, (p, v) in enumerate(zip(robot["peer_pos"], robot["peer_vel"], strict=True)):
-            core.hear(0, j, p, v, 0)
+        core.set_formation(0, robot["group"], robot["side"])
+        for j, (p, v, g) in enumerate(zip(robot["peer_pos"], robot["peer_vel"],
+                                          robot["peer_group"], strict=True)):
+            core.hear(0, j, p, v, 0, group=int(g))
         args = [robot[k] for k in ("pos", "vel", "rot", "omega", "goal", "v_ref")]
         core.robot_step(0, *args, now_ms=0)
         if core.dims["P"]:

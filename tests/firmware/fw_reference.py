@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import torch
@@ -59,7 +59,7 @@ def random_params(bundle, n: int, seed: int = 0) -> torch.Tensor:
     return params
 
 
-@lru_cache(maxsize=None)
+@cache
 def recorded_heads(behavior_name: str, steps: int = 160, seed: int = 11) -> torch.Tensor:
     """[steps x 4 x 8, head_dim] the SDK's heads of a behavior along a base-policy rollout
     of its scenario (4 envs x 8 drones, noise off)."""

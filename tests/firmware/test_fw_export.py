@@ -110,7 +110,8 @@ def test_refuses_more_latents_than_the_core_holds(tmp_path):
 
 
 @pytest.mark.parametrize("field,value,words", [
-    ("behavior", "formation", ["'behavior' is 'formation'", "'velocity'"]),
+    ("behavior", "altitude_band", ["'behavior' is 'altitude_band'",
+                                   "'velocity', 'formation', 'stealth'"]),
     ("edit", "fixed_scalar", ["'edit' is 'fixed_scalar'", "'affine', 'multiplicative'"]),
     ("splice", "blend", ["'splice' is 'blend'", "'error_preserving'"]),
     ("point", "head", ["'point' is 'head'", "'fused'"]),
@@ -130,6 +131,23 @@ def test_refuses_a_steering_policy_of_other_shapes(tmp_path):
     shutil.rmtree(bundle / "steer" / "actor")
     shutil.copytree(other / "steer" / "actor", bundle / "steer" / "actor")
     _refused(bundle, "actor/config.json", "'obs_dim' / 'action_dim' are 18 / 6", "21 / 8")
+
+
+@pytest.mark.parametrize("behavior,macro,head_dim", [("formation", "CLAE_BEHAVIOR_FORMATION", 25),
+                                                     ("stealth", "CLAE_BEHAVIOR_CAMERA", 18)])
+def test_formation_and_stealth_bundles_export_with_their_heads(tmp_path, behavior, macro,
+                                                               head_dim):
+    bundle = random_bundle(tmp_path / "b", behavior=behavior)  # k = 4 affine: P = 8
+    header = export_firmware(bundle, tmp_path / "out").path.read_text()
+    assert f".behavior = {macro}," in header and f".head_dim = {head_dim}," in header
+    assert f"#define CLAE_MODEL_STEER_OBS_DIM {head_dim + 4 + 8}\n" in header
+
+
+def test_refuses_an_actor_trained_on_another_behaviors_head(tmp_path):
+    bundle = random_bundle(tmp_path / "b")  # a velocity actor: 9 + 4 + 8 observations
+    _edit_json(bundle / "steer" / "steer_config.json", behavior="formation")
+    _refused(bundle, "actor/config.json", "'obs_dim' / 'action_dim' are 21 / 8",
+             "behavior 'formation'", "37 / 8")
 
 
 def test_refuses_a_probe_that_disagrees(tmp_path):

@@ -123,3 +123,28 @@ def test_emulated_cortex_m4_computes_what_the_host_computes(target):
     assert max(errors) < 1e-5
     assert len(windows) == 16
     assert amortised[1] <= CYCLE_BOUND
+
+
+@needs_qemu
+@pytest.mark.parametrize("name,scenario", [("random-formation-errpres", "square_to_square"),
+                                           ("random-stealth-errpres", "cameras")])
+def test_emulated_cortex_m4_runs_the_formation_and_camera_heads(compile_bundle, tmp_path,
+                                                                 name, scenario):
+    """The benchmark of a formation bundle (teammates with P2P groups) and a stealth bundle
+    (the scenario's cameras) on the emulated Cortex-M4 against the host build, within 1e-5:
+    the heads come out bit for bit, but the Beta head's log1pf is the C library's (newlib
+    on the target, glibc on the host), which can differ by an ulp."""
+    compiled = compile_bundle(name)
+    export_firmware(compiled.path, tmp_path / "weights")
+    recorded = recorded_robots(scenario=scenario)
+    write_inputs(tmp_path / "inputs", recorded)
+    elf = build_bench(tmp_path / "weights", tmp_path / "inputs", tmp_path / "build")
+    outputs = parse_outputs(run_qemu(elf))
+    expected = host_results(compiled.core, recorded)
+    assert len(outputs) == len(expected) == 16
+    errors = [float(np.abs(o["values"] - e).max()) for o, (e, _) in zip(outputs, expected,
+                                                                          strict=True)]
+    print(f"\n{name}: Cortex-M4 vs host, max abs {max(errors):.3g}")
+    assert [o["steered"] for o in outputs] == [s for _, s in expected] == [1, 0] * 8
+    assert all(o["flags"] & 0x161 == 0 for o in outputs)  # no fallback, 3 teammates each
+    assert max(errors) < 1e-5

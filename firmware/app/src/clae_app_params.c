@@ -55,8 +55,7 @@ PARAM_ADD(PARAM_FLOAT, landSec, &clae_app_settings.land_seconds)
 PARAM_ADD(PARAM_FLOAT, maxXY, &clae_app_settings.max_xy)
 PARAM_ADD(PARAM_FLOAT, maxZ, &clae_app_settings.max_z)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, obsR, &clae_app_settings.obstacle_radius, radius_changed)
-PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, camR, &clae_app_settings.camera_radius,
-                        camera_radius_changed)
+PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, camR, &clae_app_settings.camera_radius, camera_radius_changed)
 PARAM_GROUP_STOP(clae)
 
 LOG_GROUP_START(claeEdit)
