@@ -59,6 +59,12 @@ def source_hashes(bundle: FirmwareBundle) -> tuple[str, list[tuple[str, str]]]:
     return total.hexdigest(), files
 
 
+def weights_hash(sha256_hex: str) -> int:
+    """The firmware app's read-only param ``clae.wHash`` for a source hash: its first 4
+    bytes as an unsigned big-endian integer (``clae hw deploy`` compares the two)."""
+    return int(sha256_hex[:8], 16)
+
+
 class _Writer:
     """Collects arrays and returns C expressions pointing at them."""
 

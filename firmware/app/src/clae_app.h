@@ -37,6 +37,9 @@ typedef struct {
 
 extern clae_app_settings_t clae_app_settings;
 
+/* Set the read-only param clae.wHash from the model's source sha256 (hex). */
+void clae_app_set_weights_hash(const char *source_sha256);
+
 /* Log variables (groups "claeEdit", "claeLat", "claeTime", "claeCtl"). */
 typedef struct {
   float params[CLAE_APP_LOG_PARAMS];

@@ -113,6 +113,7 @@ void appMain(void) {
       vTaskDelay(M2T(1000));
     }
   }
+  clae_app_set_weights_hash(m->source_sha256);
   clae_robot_init(&robot, m, clae_app_settings.neighbor_timeout_ms);
   clae_app_p2p_init((uint8_t)(configblockGetRadioAddress() & 0xFF));
   DEBUG_PRINT("model %.16s..., steering %s\n", m->source_sha256, m->steer ? "on" : "absent");

@@ -26,6 +26,23 @@ clae_app_settings_t clae_app_settings = {
 
 clae_app_telemetry_t clae_app_telemetry;
 
+/* The first 4 bytes of the compiled weights header's source sha256, big-endian (read-only
+ * param clae.wHash): `clae hw deploy` compares it with the bundle it deploys. */
+static uint32_t weights_hash;
+
+void clae_app_set_weights_hash(const char *source_sha256) {
+  uint32_t value = 0;
+  for (int i = 0; i < 8 && source_sha256[i] != '\0'; ++i) {
+    const char c = source_sha256[i];
+    const uint32_t digit = (c >= '0' && c <= '9')   ? (uint32_t)(c - '0')
+                           : (c >= 'a' && c <= 'f') ? (uint32_t)(c - 'a' + 10)
+                           : (c >= 'A' && c <= 'F') ? (uint32_t)(c - 'A' + 10)
+                                                    : 0u;
+    value = (value << 4) | digit;
+  }
+  weights_hash = value;
+}
+
 static void radius_changed(void) {
   clae_app_obstacles_set_radius(clae_app_settings.obstacle_radius);
 }
@@ -35,6 +52,7 @@ static void camera_radius_changed(void) {
 }
 
 PARAM_GROUP_START(clae)
+PARAM_ADD(PARAM_UINT32 | PARAM_RONLY, wHash, &weights_hash)
 PARAM_ADD(PARAM_UINT8, enable, &clae_app_settings.enable)
 PARAM_ADD(PARAM_UINT8, steer, &clae_app_settings.steer)
 PARAM_ADD(PARAM_UINT8, behavior, &clae_app_settings.behavior)
