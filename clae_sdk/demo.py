@@ -26,6 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import Colormap, ListedColormap  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
 from clae_sdk.behavior import Behavior, behavior_generator, reset_behavior  # noqa: E402
@@ -100,7 +101,7 @@ def plot_traces(records: dict[str, dict[str, Any]], path: Path) -> Path:
 
 
 def track_colours(behavior: str, records: dict[str, dict[str, Any]]
-                  ) -> tuple[dict[str, np.ndarray], str, str, tuple[float, float]]:
+                  ) -> tuple[dict[str, np.ndarray], str | Colormap, str, tuple[float, float]]:
     """Per-method ``[T + 1, N]`` values to colour the tracks by, the colour map, its label
     and limits: ``|v - v*|`` (velocity), the formation group, or the speed."""
     if behavior == "velocity":
@@ -111,7 +112,9 @@ def track_colours(behavior: str, records: dict[str, dict[str, Any]]
     if behavior == "formation" and first["groups"] is not None:
         values = {k: np.broadcast_to(r["groups"], r["pos"].shape[:2]).astype(float)
                   for k, r in records.items()}
-        return values, "tab10", "formation group", (0.0, 10.0)
+        count = int(first["groups"].max()) + 1
+        return values, ListedColormap(plt.cm.tab10.colors[:count]), "formation group", (
+            -0.5, count - 0.5)
     values = {k: np.linalg.norm(r["vel"], axis=-1) for k, r in records.items()}
     top = max(float(np.percentile(v, 99)) for v in values.values())
     return values, "viridis", "speed (m/s)", (0.0, top)
@@ -151,7 +154,9 @@ def plot_top_down(records: dict[str, dict[str, Any]], path: Path, behavior: str 
         title = name if metric is None else f"{name}: {metric[0]} {metric[1][name]:.3f}"
         ax.set(xlim=(-5.2, 5.2), ylim=(-5.2, 5.2), aspect="equal", xlabel="x (m)",
                ylabel="y (m)", title=title)
-        fig.colorbar(lines, ax=ax, label=label, shrink=0.8)
+        bar = fig.colorbar(lines, ax=ax, label=label, shrink=0.8)
+        if behavior == "formation":
+            bar.set_ticks(range(int(limits[1] + 0.5)))
     return save_figure(fig, path)
 
 
@@ -161,7 +166,7 @@ TITLE_METRICS = {"velocity": "velocity_error", "formation": "formation_error",
 
 
 def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int = DEFAULT_SEED,
-                  progress: bool = True) -> dict[str, Any]:
+                  progress: bool = True, seconds: float = 15.0) -> dict[str, Any]:
     """Evaluate base and the shipped CLAE policy of ``behavior_name`` on each demo
     scenario, draw the first episode; the metrics (``{method: ...}``, or
     ``{scenario: {method: ...}}`` for several scenarios)."""
@@ -177,10 +182,11 @@ def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int =
     all_results = {}
     for scenario in scenarios:
         results = {name: evaluate_spec(spec, behavior, episodes, seed, batch=episodes,
-                                       scenario=scenario, progress=progress)
+                                       scenario=scenario, episode_seconds=seconds,
+                                       progress=progress)
                    for name, spec in specs.items()}
         records = {name: record_episode(build_method(spec, behavior)[0], behavior, scenario,
-                                        seed, batch=episodes)
+                                        seed, batch=episodes, episode_seconds=seconds)
                    for name, spec in specs.items()}
         key = TITLE_METRICS.get(behavior_name)
         metric = None if key is None else (key, {n: r[key] for n, r in results.items()})

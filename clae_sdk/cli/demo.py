@@ -18,6 +18,7 @@ def demo(
     episodes: Annotated[int, typer.Option(min=1, help="Deterministic episodes per method.")
                         ] = 32,
     seed: int = DEFAULT_SEED,
+    seconds: Annotated[float, typer.Option(min=0.1, help="Episode length (s).")] = 15.0,
 ) -> None:
     """Steer the base policy with the shipped artifacts: print base vs CLAE metrics, write
     a top-down picture of the first episode (velocity: also per-axis velocity traces)."""
@@ -35,7 +36,7 @@ def demo(
         raise typer.BadParameter(f"no shipped CLAE artifacts for {behavior!r}; available: "
                                  f"{', '.join(ready) or '(none)'}", param_hint="BEHAVIOR")
     out = out or Path("demo_out") / behavior
-    results = behavior_demo(behavior, out, episodes=episodes, seed=seed)
+    results = behavior_demo(behavior, out, episodes=episodes, seed=seed, seconds=seconds)
     by_scenario = results if "base" not in results else {None: results}
     console = Console()
     for scenario, methods in by_scenario.items():

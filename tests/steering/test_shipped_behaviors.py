@@ -1,0 +1,52 @@
+"""The shipped formation and stealth artifacts steer, and their demo draws (what ``clae
+eval`` and ``clae demo`` use without training)."""
+
+import json
+
+import pytest
+
+from clae_sdk.cli import main
+from clae_sdk.shipping import shipped_run, shipped_steer_run
+from clae_sdk.steering.evaluate import resolve_behavior
+from clae_sdk.steering.method_specs import MethodSpec, evaluate_spec, spec_from_run
+
+SHIPPED = [b for b in ("formation", "stealth") if shipped_run(b, "clae") is not None]
+METRIC = {"formation": "formation_error", "stealth": "watchability"}
+SHORT = {"episodes": 2, "seed": 1_000_003, "batch": 2, "episode_seconds": 3.0,
+         "progress": False}
+
+
+def test_the_formation_artifacts_ship():
+    assert "formation" in SHIPPED
+
+
+@pytest.mark.parametrize("behavior", SHIPPED)
+def test_a_shipped_steering_policy_edits_the_base_policy(behavior):
+    spec = spec_from_run(MethodSpec("clae"), shipped_steer_run(behavior, "clae"), behavior)
+    assert spec.splice == "error_preserving" and spec.action_repeat == 10
+    item = resolve_behavior(behavior)
+    steered = evaluate_spec(spec, item, **SHORT)
+    base = evaluate_spec(MethodSpec("base"), item, **SHORT)
+    assert steered["scenario"] == item.scenario
+    assert steered[METRIC[behavior]] != base[METRIC[behavior]]
+
+
+@pytest.mark.parametrize("behavior", SHIPPED)
+def test_the_demo_draws_every_scenario(behavior, tmp_path):
+    out = tmp_path / behavior
+    assert main(["demo", behavior, "--out", str(out), "--episodes", "1", "--seconds", "2"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    if behavior == "formation":  # both scenarios, a picture each
+        assert set(metrics) == {"square_to_square", "random_to_square"}
+        pictures = ["top_down_square_to_square.png", "top_down_random_to_square.png"]
+    else:
+        assert set(metrics) == {"base", "clae"}
+        pictures = ["top_down.png"]
+    for name in pictures:
+        assert (out / name).stat().st_size > 1000
+    assert not (out / "velocity_traces.png").exists()
+
+
+def test_a_behavior_without_shipped_artifacts_has_no_demo(capsys):
+    assert main(["demo", "altitude_band"]) == 2
+    assert "no shipped CLAE artifacts for 'altitude_band'" in capsys.readouterr().err
