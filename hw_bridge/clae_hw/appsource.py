@@ -49,11 +49,23 @@ def default_source() -> Path:
 
 @dataclass
 class AppDeclarations:
-    """What the app source declares: params, log variables and what was skipped."""
+    """What the app source declares: params, log variables and what was skipped.
+
+    ``param_addresses`` / ``log_addresses`` map each ``group.name`` to the C variable it
+    points at, normalized (``clae_app_settings.goal[0]``), so that a ground station can find
+    a param by the struct field it sets rather than by its (renameable) name.
+    ``constants`` are the ``#define`` and enum values of the app's and the core's headers."""
 
     params: list[TocEntry] = field(default_factory=list)
     logs: list[TocEntry] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    param_addresses: dict[str, str] = field(default_factory=dict)
+    log_addresses: dict[str, str] = field(default_factory=dict)
+    constants: dict[str, str] = field(default_factory=dict)
+
+    def constant(self, name: str) -> float | None:
+        """The numeric value of a ``#define`` or enum constant, or None."""
+        return _number(name, self.constants)
 
 
 def strip_comments(text: str) -> str:
@@ -256,7 +268,16 @@ def parse_app_source(path: Path | str | None = None) -> AppDeclarations:
         default = _default(args[2], inits, constants) if family == "PARAM" else 0
         entry = TocEntry(grp, args[1], type_byte, default)
         (out.params if family == "PARAM" else out.logs).append(entry)
+        addresses = out.param_addresses if family == "PARAM" else out.log_addresses
+        addresses.setdefault(entry.full_name, normalize_address(args[2]))
+    out.constants = constants
     return out
+
+
+def normalize_address(expr: str) -> str:
+    """``&clae_app_settings . goal[ 0 ]`` -> ``clae_app_settings.goal[0]`` (other
+    expressions: whitespace removed)."""
+    return re.sub(r"\s+", "", expr).lstrip("&")
 
 
 @dataclass(frozen=True)

@@ -1,22 +1,116 @@
-"""``clae hw``: the hardware bridge's commands; ``clae hw sim`` runs software Crazyflies."""
+"""``clae hw``: the hardware bridge's commands.
+
+``sim`` runs software Crazyflies; ``scan``, ``deploy``, ``fly``, ``stop`` and ``flash`` are
+the ground station for a swarm of real ones (radio URIs) or software ones (UDP URIs).
+Drones come from the command line (URIs) or a swarm file (``--swarm``; see
+hw_bridge/README.md).
+"""
 
 from __future__ import annotations
 
 import signal
 import threading
 import time
+from pathlib import Path
+from typing import Annotated, Any
 
 import typer
 
-hw_app = typer.Typer(help="Crazyflie hardware bridge: software Crazyflies for cflib.",
-                     no_args_is_help=True)
+from clae_sdk.telemetry import TelemetryOptions, build_publisher, with_telemetry_options
+
+hw_app = typer.Typer(help="Crazyflie hardware bridge: software Crazyflies and the ground "
+                          "station for real ones.", no_args_is_help=True)
+
+UrisArg = Annotated[list[str] | None, typer.Argument(
+    help="Crazyflie URIs (radio://0/80/2M/E7E7E7E7E7, udp://127.0.0.1:19850); or --swarm.",
+    show_default=False)]
+SwarmOpt = Annotated[Path | None, typer.Option(
+    "--swarm", help="Swarm file (TOML): drones, goals, groups, world, bundle.")]
+BundleOpt = Annotated[Path | None, typer.Option(
+    help="Bundle directory (with URIs; a swarm file names its own).")]
+BehaviorOpt = Annotated[str | None, typer.Option(
+    help="velocity | formation | stealth (with URIs; default: the bundle's).")]
+GoalOpt = Annotated[list[str] | None, typer.Option(
+    "--goal", help="X,Y,Z goal of each URI in order (with URIs; once per URI).")]
+CacheOpt = Annotated[Path | None, typer.Option(
+    help="cflib TOC cache directory (default $CLAE_HW_CACHE or ~/.cache/clae/cflib-toc).")]
+ConnectTimeoutOpt = Annotated[float, typer.Option(
+    min=0.5, help="Seconds to wait for each connection attempt (2 attempts).")]
 
 
 @hw_app.callback()
 def _hw() -> None:
-    """Crazyflie hardware bridge: software Crazyflies for cflib."""
+    """Crazyflie hardware bridge: software Crazyflies and the ground station for real ones."""
 
 
+# ---------------------------------------------------------------------------- helpers
+def _goal(text: str) -> tuple[float, float, float]:
+    from clae_hw.bridge.errors import BridgeError
+
+    try:
+        x, y, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise BridgeError(f"--goal {text!r}: expected X,Y,Z (metres, e.g. 1.5,0,1)") from None
+    return x, y, z
+
+
+def _spec(uris: list[str] | None, swarm: Path | None, bundle: Path | None,
+          behavior: str | None, goals: list[str] | None) -> Any:
+    """The swarm spec of the command line: a swarm file, or URIs with --bundle/--goal."""
+    from clae_hw.bridge.bundle import load_bundle_info
+    from clae_hw.bridge.errors import BridgeError
+    from clae_hw.bridge.swarmfile import (
+        BEHAVIORS,
+        URI,
+        DroneSpec,
+        SwarmSpec,
+        check_behavior,
+        load_swarm,
+    )
+
+    if swarm is not None:
+        if uris or bundle or behavior or goals:
+            raise BridgeError("--swarm names the drones, bundle and goals: give either URIs "
+                              "(with --bundle and --goal) or --swarm")
+        return load_swarm(swarm)
+    if not uris:
+        raise BridgeError("no drones: give URIs or --swarm FILE")
+    if bundle is None:
+        raise BridgeError("--bundle DIR is needed with URIs (a swarm file names its own)")
+    for uri in uris:
+        if not URI.match(uri):
+            raise BridgeError(f"{uri!r} is not a cflib URI (radio://0/80/2M/E7E7E7E7E7, "
+                              "udp://127.0.0.1:19850)")
+    goals = goals or []
+    if len(goals) != len(uris):
+        raise BridgeError(f"--goal: {len(goals)} given for {len(uris)} URI(s); give one "
+                          "X,Y,Z per URI, in order (or use --swarm)")
+    info = load_bundle_info(bundle)
+    behavior = behavior or info.behavior or "velocity"
+    if behavior not in BEHAVIORS:
+        raise BridgeError(f"--behavior {behavior!r}: use one of {', '.join(BEHAVIORS)}")
+    spec = SwarmSpec(behavior=behavior, bundle=bundle.resolve(),
+                     drones=tuple(DroneSpec(i, uri, _goal(g))
+                                  for i, (uri, g) in enumerate(zip(uris, goals, strict=True))),
+                     steer=info.behavior is not None)
+    check_behavior(spec, "the command line")
+    return spec
+
+
+def _uris(uris: list[str] | None, swarm: Path | None) -> list[str]:
+    from clae_hw.bridge.errors import BridgeError
+    from clae_hw.bridge.swarmfile import swarm_uris
+
+    if swarm is not None and uris:
+        raise BridgeError("give either URIs or --swarm, not both")
+    if swarm is not None:
+        return swarm_uris(swarm)
+    if not uris:
+        raise BridgeError("no drones: give URIs or --swarm FILE")
+    return list(uris)
+
+
+# ---------------------------------------------------------------------------- sim
 @hw_app.command("sim")
 def sim(
     drones: int = typer.Option(1, "--drones", "-n", min=1, help="How many Crazyflies."),
@@ -28,17 +122,43 @@ def sim(
     seed: int = typer.Option(0, help="Seed of the loss draws (drone i uses seed + i)."),
     spacing: float = typer.Option(0.5, help="Start x of drone i is spacing * i (m)."),
     seconds: float = typer.Option(0.0, min=0.0, help="Stop after this long (0: until Ctrl-C)."),
+    bundle: Path | None = typer.Option(None, help="Serve clae.wHash of this bundle (as a "
+                                                  "firmware built from it would)."),
+    weights_hash: str | None = typer.Option(None, help="Serve this clae.wHash (hex, e.g. "
+                                                       "0xf543e12e) instead."),
 ) -> None:
-    """Run N software Crazyflies (HoverModel) that cflib reaches at udp://HOST:BASE+i."""
+    """Run N software Crazyflies that cflib reaches at udp://HOST:BASE+i (the app's
+    obstacle / camera uploads and mode emulated, so clae hw deploy / fly work on them)."""
+    from clae_hw.appsource import load_tocs
+    from clae_hw.sitl import ClaeAppModel, with_weights_hash
     from clae_hw.sitl.swarm import SoftSwarm
 
+    tocs = load_tocs()
+    served = None
+    if bundle is not None or weights_hash is not None:
+        from clae_hw.bridge.bundle import load_bundle_info
+
+        served = load_bundle_info(bundle).weights_hash if bundle is not None else \
+            int(weights_hash, 16)  # type: ignore[arg-type]
+        tocs = with_weights_hash(tocs, served)
+
+    def make_model(i: int, tocs: Any) -> ClaeAppModel:
+        return ClaeAppModel(params=tocs.params.defaults(), start=(spacing * i, 0.0, 0.0))
+
     with SoftSwarm(drones, base_port, host, loss=loss, latency_ms=latency_ms, seed=seed,
-                   spacing=spacing) as swarm:
+                   spacing=spacing, tocs=tocs, make_model=make_model) as swarm:
         for line in swarm.tocs.warnings:
             typer.echo(f"warning: {line}", err=True)
+        if served is not None:
+            hash_note = f"; clae.wHash 0x{served:08x}"
+        elif "clae.wHash" in swarm.tocs.params:
+            default = int(swarm.tocs.params.defaults()["clae.wHash"])
+            hash_note = f"; clae.wHash 0x{default:08x} (no --bundle: deploy refuses)"
+        else:
+            hash_note = "; no clae.wHash (deploy refuses)"
         typer.echo(f"{len(swarm)} software Crazyflie(s), {len(swarm.tocs.params)} params, "
                    f"{len(swarm.tocs.logs)} log variables; loss {loss:g}, latency "
-                   f"{latency_ms:g} ms")
+                   f"{latency_ms:g} ms{hash_note}")
         for uri in swarm.uris:
             typer.echo(uri)
         typer.echo("Ctrl-C stops." if seconds == 0 else f"running for {seconds:g} s")
@@ -55,3 +175,160 @@ def sim(
         cpu = swarm.reactor.cpu_seconds
         typer.echo(f"stopped; log packets sent: {sum(s.stats['log_data'] for s in swarm)}, "
                    f"reactor CPU {cpu:.2f} s")
+
+
+# ---------------------------------------------------------------------------- scan
+@hw_app.command("scan")
+def scan_cmd(
+    address: Annotated[str | None, typer.Option(
+        help="Host the UDP driver probes on ports 19850-19859 (cflib's SCAN_ADDRESS).")] = None,
+    radio_address: Annotated[str | None, typer.Option(
+        help="Radio address to scan for, hex (default E7E7E7E7E7).")] = None,
+) -> None:
+    """List the Crazyflies cflib finds (Crazyradio, USB, UDP), one URI a line."""
+    from clae_hw.bridge.errors import BridgeError
+    from clae_hw.bridge.scan import scan
+
+    radio = None
+    if radio_address is not None:
+        try:
+            radio = int(radio_address, 16)
+        except ValueError:
+            raise BridgeError(f"--radio-address {radio_address!r}: expected hex, e.g. "
+                              "E7E7E7E7E7") from None
+    found = scan(address, radio)
+    for uri in found:
+        typer.echo(uri)
+    typer.echo(f"{len(found)} Crazyflie(s) found", err=True)
+
+
+# ---------------------------------------------------------------------------- deploy
+@hw_app.command("deploy")
+def deploy_cmd(
+    uris: UrisArg = None, swarm: SwarmOpt = None, bundle: BundleOpt = None,
+    behavior: BehaviorOpt = None, goal: GoalOpt = None, cache: CacheOpt = None,
+    connect_timeout: ConnectTimeoutOpt = 10.0,
+    arm: Annotated[bool, typer.Option("--arm/--no-arm", help="Arm at the end.")] = True,
+) -> None:
+    """Check each drone's weights hash (clae.wHash) against the bundle, set the behavior
+    params, goals, groups, side, obstacles and cameras, confirm every write, arm."""
+    from clae_hw.bridge.bundle import load_bundle_info
+    from clae_hw.bridge.deploy import DeployPlan, deploy
+    from clae_hw.bridge.link import SwarmLink
+    from clae_hw.bridge.names import load_names
+
+    spec = _spec(uris, swarm, bundle, behavior, goal)
+    plan = DeployPlan(spec, load_bundle_info(spec.bundle), load_names())
+    typer.echo(f"bundle {spec.bundle}: weights 0x{plan.bundle.weights_hash:08x}, behavior "
+               f"{plan.bundle.behavior}, {len(spec.drones)} drone(s)")
+    with SwarmLink(spec.uris, cache, connect_timeout=connect_timeout, log=typer.echo) as link:
+        deploy(link, plan, do_arm=arm, log=typer.echo)
+    typer.echo(f"deployed {len(spec.drones)} drone(s)")
+
+
+# ---------------------------------------------------------------------------- fly
+@hw_app.command("fly")
+@with_telemetry_options
+def fly_cmd(
+    uris: UrisArg = None, swarm: SwarmOpt = None, bundle: BundleOpt = None,
+    behavior: BehaviorOpt = None, goal: GoalOpt = None, cache: CacheOpt = None,
+    connect_timeout: ConnectTimeoutOpt = 10.0,
+    seconds: Annotated[float, typer.Option(min=0.0, help="Seconds CLAE flies.")] = 10.0,
+    height: Annotated[float | None, typer.Option(help="Take-off height (m).")] = None,
+    takeoff_seconds: Annotated[float | None, typer.Option(help="Take-off time (s).")] = None,
+    land_seconds: Annotated[float | None, typer.Option(help="Landing time (s).")] = None,
+    on_link_loss: Annotated[str, typer.Option(
+        help="When one drone's link is lost: hold (the others fly on) or land (all).")] = "hold",
+    do_deploy: Annotated[bool, typer.Option(
+        "--deploy/--no-deploy", help="Deploy first (default: only verify that the drones "
+                                     "are deployed as the swarm file says).")] = False,
+    state_rate: Annotated[float, typer.Option(help="State-estimate log rate (Hz).")] = 100.0,
+    slow_rate: Annotated[float, typer.Option(
+        help="Rate of the app's logs: forces, edit params, latents (Hz).")] = 10.0,
+    *, telemetry: TelemetryOptions,
+) -> None:
+    """Take off (high-level commander), set clae.enable = 1, fly SECONDS under the safety
+    policy, land. Ctrl-C lands everything; a second Ctrl-C stops every motor."""
+    from dataclasses import replace
+
+    from clae_hw.bridge.bundle import load_bundle_info
+    from clae_hw.bridge.deploy import DeployPlan, LogRates, deploy, ensure_logs, verify
+    from clae_hw.bridge.flight import Flight
+    from clae_hw.bridge.link import SwarmLink
+    from clae_hw.bridge.names import load_names
+    from clae_hw.bridge.safety import SafetyPolicy
+    from clae_hw.bridge.telemetry import TelemetryBridge
+
+    policy = SafetyPolicy(on_link_loss=on_link_loss)
+    spec = _spec(uris, swarm, bundle, behavior, goal)
+    overrides = {k: v for k, v in (("height", height), ("takeoff_seconds", takeoff_seconds),
+                                   ("land_seconds", land_seconds)) if v is not None}
+    for key, value in overrides.items():
+        if value <= 0:
+            raise typer.BadParameter(f"--{key.replace('_', '-')} must be > 0")
+    settings = replace(spec.flight, **overrides)
+    info = load_bundle_info(spec.bundle)
+    names = load_names()
+    plan = DeployPlan(spec, info, names)
+    rates = LogRates(state_rate, slow_rate)
+    publisher = build_publisher(telemetry, config={
+        "source": "clae hw fly", "behavior": spec.behavior, "bundle": str(spec.bundle),
+        "weights_hash": f"0x{info.weights_hash:08x}", "uris": spec.uris})
+    try:
+        with SwarmLink(spec.uris, cache, connect_timeout=connect_timeout,
+                       log=typer.echo) as link:
+            if do_deploy:
+                deploy(link, plan, rates=rates, log=typer.echo)
+            else:
+                ensure_logs(link, names, info, rates)
+                verify(link, plan)
+            ensure_logs(link, names, info, rates)
+            bridge = None if publisher is None else TelemetryBridge(
+                publisher, link.drones, spec, names, info)
+            report = Flight(link, spec, names, policy=policy, settings=settings,
+                            telemetry=bridge, log=typer.echo).run(seconds)
+    finally:
+        if publisher is not None:
+            publisher.close()
+    typer.echo(f"{report.outcome}: {report.seconds_flown:.1f} s flown, "
+               f"{sum(report.landed.values())}/{len(report.landed)} reported down"
+               + (f", {report.telemetry_steps} telemetry steps" if publisher else ""))
+    for index, why in sorted(report.excluded.items()):
+        typer.echo(f"  cf{index} excluded: {why}")
+    if report.outcome != "completed" or report.excluded or not all(report.landed.values()):
+        raise typer.Exit(1)
+
+
+# ---------------------------------------------------------------------------- stop
+@hw_app.command("stop")
+def stop_cmd(uris: UrisArg = None, swarm: SwarmOpt = None, cache: CacheOpt = None) -> None:
+    """Emergency stop for every drone at once: CLAE off, high-level stop, stop setpoint,
+    disarm; best effort, even if some links are down. Motors go off: drones fall."""
+    from clae_hw.bridge.names import enable_param
+    from clae_hw.bridge.stop import stop_uris
+
+    targets = _uris(uris, swarm)
+    try:
+        enable: tuple[str, int] | None = enable_param()
+    except Exception as exc:  # never refuse a stop: the rest goes out anyway
+        typer.echo(f"warning: {exc}; not switching CLAE off by name", err=True)
+        enable = None
+    results = stop_uris(targets, enable, cache=str(cache) if cache is not None else None)
+    for uri, problem in results.items():
+        typer.echo(f"{uri}: {'stop sent' if problem is None else 'NOT sent: ' + problem}")
+    if any(problem is not None for problem in results.values()):
+        raise typer.Exit(1)
+
+
+# ---------------------------------------------------------------------------- flash
+@hw_app.command("flash")
+def flash_cmd(
+    image: Annotated[Path, typer.Argument(help="Firmware binary (cf2.bin) to write.")],
+    uris: UrisArg = None, swarm: SwarmOpt = None,
+    check: Annotated[bool, typer.Option("--check/--no-check",
+                                        help="Check the STM32 vector table first.")] = True,
+) -> None:
+    """Flash IMAGE to each drone (radio URIs) with cflib's bootloader (warm boot)."""
+    from clae_hw.bridge.flash import flash
+
+    flash(image, _uris(uris, swarm), check_vectors=check, log=typer.echo)

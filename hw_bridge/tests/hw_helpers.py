@@ -1,5 +1,6 @@
-"""Helpers of the hw_bridge tests: free UDP ports (19870 and up, never reused in a
-session), a watchdog for every blocking cflib call, polling, closing cflib links."""
+"""Helpers of the hw_bridge tests: free UDP ports (19870 and up, the bridge's from 19900,
+never reused in a session), a watchdog for every blocking cflib call, polling, closing
+cflib links."""
 
 from __future__ import annotations
 
@@ -27,9 +28,10 @@ def _udp_free(port: int) -> bool:
         probe.close()
 
 
-def free_ports(n: int) -> int:
-    """The first of ``n`` consecutive free UDP ports at or above the last one handed out."""
-    port = _next_port[0]
+def free_ports(n: int, at_least: int = TEST_BASE_PORT) -> int:
+    """The first of ``n`` consecutive free UDP ports at or above the last one handed out
+    (and at or above ``at_least``: the bridge's tests use 19900 and up)."""
+    port = max(_next_port[0], at_least)
     while not all(_udp_free(port + i) for i in range(n)):
         port += 1
         if port > 60000:

@@ -1,0 +1,84 @@
+"""What the bridge sends a drone: arming, take-off, landing, the emergency stop.
+
+High-level commander and setpoint packets are never answered, so they are sent as they
+are (a caller that must get one through repeats it); arming is confirmed by the
+supervisor's reply.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+
+from clae_hw.bridge.errors import LinkTimeout
+
+SUPERVISOR_ARM = 0x01
+SUPERVISOR_REPLY = 0x80
+SUPERVISOR_PROTOCOL = 12  # CRTP protocol version with the supervisor port
+SUPERVISOR_COMMAND = 1    # supervisor port channel of commands
+PLATFORM_COMMAND = 0      # platform port channel of the legacy arming request
+
+
+def arm(cf: Any, label: str, on: bool = True, timeout: float = 0.25,
+        attempts: int = 8) -> bool:
+    """Send the supervisor's arming request until its reply says ``armed == on``; ``True``
+    when confirmed, ``False`` for firmware without the supervisor port (sent, unconfirmed).
+    ``LinkTimeout`` if no confirming reply came."""
+    if cf.platform.get_protocol_version() < SUPERVISOR_PROTOCOL:
+        cf.supervisor.send_arming_request(on)  # legacy platform request: no reply
+        return False
+    confirmed = threading.Event()
+    last: list[tuple[int, int]] = []
+
+    def reply(pk: Any) -> None:
+        data = bytes(pk.data)
+        if len(data) >= 3 and data[0] == SUPERVISOR_REPLY | SUPERVISOR_ARM:
+            last.append((data[1], data[2]))
+            if bool(data[2]) == on:
+                confirmed.set()
+
+    cf.add_port_callback(CRTPPort.SUPERVISOR, reply)
+    try:
+        for _ in range(attempts):
+            cf.supervisor.send_arming_request(on)
+            if confirmed.wait(timeout):
+                return True
+    finally:
+        cf.remove_port_callback(CRTPPort.SUPERVISOR, reply)
+    state = f" (last reply: success {last[-1][0]}, armed {last[-1][1]})" if last else ""
+    raise LinkTimeout(f"{label}: {'arming' if on else 'disarming'} not confirmed after "
+                      f"{attempts} requests{state}")
+
+
+def takeoff(cf: Any, height: float, duration: float) -> None:
+    """High-level take-off to ``height`` m in ``duration`` s."""
+    cf.high_level_commander.takeoff(height, duration)
+
+
+def land(cf: Any, duration: float, height: float = 0.0) -> None:
+    """High-level landing to ``height`` m in ``duration`` s (planned by the firmware from
+    where the drone is)."""
+    cf.high_level_commander.land(height, duration)
+
+
+def emergency_stop(cf: Any, enable: tuple[str, int] | None = None) -> None:
+    """One round of the emergency stop: CLAE off (``enable`` = (param name, type byte) set
+    to 0 by name, which needs no TOC; in force mode the core ignores the commander),
+    high-level ``stop()``, the stop setpoint, the notify-setpoint-stop and a disarm
+    request. Motors go off."""
+    if enable is not None:
+        cf.param.set_value_raw(enable[0], enable[1], 0)
+    cf.high_level_commander.stop()
+    cf.commander.send_stop_setpoint()
+    cf.commander.send_notify_setpoint_stop()
+    if cf.platform.get_protocol_version() >= SUPERVISOR_PROTOCOL:
+        cf.supervisor.send_arming_request(False)
+    else:  # not connected yet (version unknown) or old firmware: both forms of the request
+        for port, channel in ((CRTPPort.SUPERVISOR, SUPERVISOR_COMMAND),
+                              (CRTPPort.PLATFORM, PLATFORM_COMMAND)):
+            pk = CRTPPacket()
+            pk.set_header(port, channel)
+            pk.data = bytes((SUPERVISOR_ARM, 0))
+            cf.send_packet(pk)
