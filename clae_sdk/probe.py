@@ -48,6 +48,17 @@ class ProbeMetric(ABC):
         """One value per recorded step."""
 
 
+class ColumnMetric(ProbeMetric):
+    """A probe metric that is one per-step record column of a behavior, as it is
+    (``ColumnMetric("square_error", "group_error")``)."""
+
+    def __init__(self, name: str, column: str):
+        self.name, self.columns = name, (column,)
+
+    def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        return torch.as_tensor(record[self.columns[0]]).float()
+
+
 def pearson(latents: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """Pearson correlation of every latent column (``N x d``) with ``y`` (``N``); 0 if constant."""
     latents = latents.double() - latents.double().mean(0)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from clae_formation.behavior import FormationBehavior, FormationConfig, FormationContext
 from clae_formation.geometry import group_error, neighbor_error, radial_error
-from clae_formation.probes import SquareError, TeammateSpacing
+from clae_formation.probes import probe_metrics
 from clae_formation.terms import FormationShape, shape_error
 from clae_sdk.interfaces import GoalShare, hookimpl
 
@@ -17,8 +17,6 @@ __all__ = [
     "FormationConfig",
     "FormationContext",
     "FormationShape",
-    "SquareError",
-    "TeammateSpacing",
     "group_error",
     "neighbor_error",
     "radial_error",
@@ -42,7 +40,5 @@ def clae_register_reward_terms(register):
 
 @hookimpl
 def clae_register_probe_metrics(register):
-    register(name="square_error", item=SquareError(),
-             description="group square error E_G of the robot's group (m)")
-    register(name="teammate_spacing", item=TeammateSpacing(),
-             description="mean xy distance to the 2 nearest teammates (m)")
+    for metric, description in probe_metrics():
+        register(name=metric.name, item=metric, description=description)

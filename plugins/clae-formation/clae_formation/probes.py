@@ -1,32 +1,16 @@
-"""Probe metrics of the formation behavior, read from its record columns."""
+"""Probe metrics of the formation behavior, each one record column of it."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from clae_sdk.interfaces import ColumnMetric
 
-import torch
-
-from clae_sdk.interfaces import ProbeMetric
-
-
-@dataclass
-class SquareError(ProbeMetric):
-    """Square-geometry quality: the group square error ``E_G`` of the robot's group (m)."""
-
-    name: str = "square_error"
-    columns: tuple[str, ...] = ("group_error",)
-
-    def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        return torch.as_tensor(record["group_error"]).float()
+# name -> (record column, description)
+PROBES = {
+    "square_error": ("group_error", "group square error E_G of the robot's group (m)"),
+    "teammate_spacing": ("teammate_spacing", "mean xy distance to the 2 nearest teammates (m)"),
+}
 
 
-@dataclass
-class TeammateSpacing(ProbeMetric):
-    """Spacing: the mean xy distance to the robot's 2 nearest teammates (m)."""
-
-    name: str = "teammate_spacing"
-    columns: tuple[str, ...] = ("teammate_spacing",)
-
-    def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        return torch.as_tensor(record["teammate_spacing"]).float()
+def probe_metrics() -> list[tuple[ColumnMetric, str]]:
+    """The two probe metrics the plugin registers, with their descriptions."""
+    return [(ColumnMetric(name, column), text) for name, (column, text) in PROBES.items()]

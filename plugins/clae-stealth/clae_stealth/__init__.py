@@ -11,11 +11,10 @@ from clae_sdk.interfaces import hookimpl
 from clae_sdk.sim.cameras import exposure, zone_distance
 from clae_stealth.behavior import StealthBehavior, StealthConfig, StealthContext
 from clae_stealth.cameras import zone_grid
-from clae_stealth.probes import ColumnMetric, probe_metrics
+from clae_stealth.probes import probe_metrics
 from clae_stealth.terms import MarginPenalty, ZonePenalty, margin_penalty
 
 __all__ = [
-    "ColumnMetric",
     "MarginPenalty",
     "StealthBehavior",
     "StealthConfig",

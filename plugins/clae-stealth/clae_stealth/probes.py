@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
-import torch
-
-from clae_sdk.interfaces import ProbeMetric
+from clae_sdk.interfaces import ColumnMetric
 
 # name -> (record column, description)
 PROBES = {
@@ -16,16 +12,6 @@ PROBES = {
     "clearance": ("clearance", "xy distance to the nearest obstacle surface (m)"),
     "collision_risk": ("collision_risk", "1 at contact, 0 beyond 0.5 m of obstacles / robots"),
 }
-
-
-class ColumnMetric(ProbeMetric):
-    """A probe metric that is one record column of the stealth behavior."""
-
-    def __init__(self, name: str, column: str):
-        self.name, self.columns = name, (column,)
-
-    def compute(self, record: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        return torch.as_tensor(record[self.columns[0]]).float()
 
 
 def probe_metrics() -> list[tuple[ColumnMetric, str]]:
