@@ -17,7 +17,8 @@ TEST_BASE_PORT = 19870
 _next_port = [TEST_BASE_PORT]
 
 
-def _udp_free(port: int) -> bool:
+def udp_free(port: int) -> bool:
+    """Whether nothing is bound to UDP ``port`` on 127.0.0.1."""
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         probe.bind(("127.0.0.1", port))
@@ -32,7 +33,7 @@ def free_ports(n: int, at_least: int = TEST_BASE_PORT) -> int:
     """The first of ``n`` consecutive free UDP ports at or above the last one handed out
     (and at or above ``at_least``: the bridge's tests use 19900 and up)."""
     port = max(_next_port[0], at_least)
-    while not all(_udp_free(port + i) for i in range(n)):
+    while not all(udp_free(port + i) for i in range(n)):
         port += 1
         if port > 60000:
             raise RuntimeError("no free UDP ports")

@@ -3,14 +3,12 @@ with telemetry into a real zenoh session on loopback."""
 
 from __future__ import annotations
 
-import socket
-
 import pytest
 from bridge_helpers import VELOCITY, flew, kinds, soft_swarm
 from clae_hw.cli import hw_app
 from clae_hw.commands import Stop
 from clae_hw.sitl import SoftSwarm
-from hw_helpers import watchdog
+from hw_helpers import udp_free, watchdog
 from typer.testing import CliRunner
 
 from clae_sdk.cli import main
@@ -20,17 +18,6 @@ from clae_sdk.telemetry.session import loopback_options
 SCAN_PORTS = (19850, 19851)
 
 
-def _free(port: int) -> bool:
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        probe.bind(("127.0.0.1", port))
-        return True
-    except OSError:
-        return False
-    finally:
-        probe.close()
-
-
 def _invoke(args: list[str], timeout: float = 40.0):
     return watchdog(lambda: CliRunner().invoke(hw_app, args), timeout, what=" ".join(args[:2]))
 
@@ -38,7 +25,7 @@ def _invoke(args: list[str], timeout: float = 40.0):
 def test_scan_lists_the_software_drones() -> None:
     """``clae hw scan --address 127.0.0.1`` prints the URIs cflib's scan finds (UDP
     19850-19859; skipped when those ports are taken, e.g. by a running ``clae hw sim``)."""
-    if not all(_free(p) for p in SCAN_PORTS):
+    if not all(udp_free(p) for p in SCAN_PORTS):
         pytest.skip("UDP ports 19850-19851 are in use")
     with SoftSwarm(2, SCAN_PORTS[0]) as drones:
         result = _invoke(["scan", "--address", "127.0.0.1"])

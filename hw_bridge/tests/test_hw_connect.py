@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import struct
 import threading
 from pathlib import Path
@@ -15,27 +14,15 @@ from cflib.crtp.crtpstack import CRTPPacket
 from clae_hw.appsource import FirmwareTocs
 from clae_hw.sitl import SoftSwarm
 from clae_hw.toc import PARAM_EXTENDED, PARAM_RONLY, STANDARD_LOGS, Toc, TocEntry
-from hw_helpers import close_all, wait_until, watchdog
+from hw_helpers import close_all, udp_free, wait_until, watchdog
 
 SCAN_PORTS = range(19850, 19852)  # cflib's UDP scan only probes 19850-19859
-
-
-def _ports_free(ports: range) -> bool:
-    for port in ports:
-        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            probe.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-        finally:
-            probe.close()
-    return True
 
 
 def test_scan_finds_servers_and_not_a_silent_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """``scan_interfaces()`` lists servers on 19850-19851 (skipped when those ports are
     taken, e.g. by a running ``clae hw sim``); a silenced one does not answer the probe."""
-    if not _ports_free(SCAN_PORTS):
+    if not all(udp_free(p) for p in SCAN_PORTS):
         pytest.skip("UDP ports 19850-19851 are in use")
     monkeypatch.setenv("SCAN_ADDRESS", "127.0.0.1")
     with SoftSwarm(len(SCAN_PORTS), SCAN_PORTS[0]) as swarm:

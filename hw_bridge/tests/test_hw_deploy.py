@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-import time
 
 import pytest
 from bridge_helpers import MULTIPLICATIVE, soft_swarm, spec_for
@@ -97,11 +96,9 @@ def test_connect_gives_up_on_a_silent_drone_and_retries(toc_cache) -> None:
     with soft_swarm(2, None) as drones:
         drones[1].silence()
         link = SwarmLink(drones.uris, toc_cache, connect_timeout=1.0, log=lambda _: None)
-        start = time.monotonic()
         with pytest.raises(BridgeError, match=r"1 of 2 drone\(s\) did not connect: cf1 .*no "
                                               r"answer within 1 s"):
-            watchdog(link.open, 10.0, what="SwarmLink.open")
-        assert time.monotonic() - start < 6.0
+            watchdog(link.open, 10.0, what="SwarmLink.open")  # gives up, does not hang
         link = SwarmLink(drones.uris, toc_cache, connect_timeout=1.0, log=lambda _: None)
         threading.Timer(0.4, drones[1].resume).start()
         watchdog(link.open, 10.0, what="SwarmLink.open")

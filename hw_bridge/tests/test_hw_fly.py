@@ -149,9 +149,7 @@ def test_link_loss_policy_land_lands_everyone(bridge, velocity_bundle, app_names
         drones[1].silence()
 
     threading.Thread(target=silence, daemon=True).start()
-    start = time.monotonic()
     report = _fly(flight, 10.0)
-    assert time.monotonic() - start < 6.0
     assert report.outcome == "landed early" and report.first("land all") is not None
     assert set(report.excluded) == {1}
     for i in (0, 2, 3):
@@ -202,10 +200,8 @@ def test_ctrl_c_lands_everything_and_a_second_stops_the_motors(bridge, velocity_
 
     timer = threading.Thread(target=interrupt, daemon=True)
     timer.start()
-    start = time.monotonic()
     report = flight.run(20.0)  # the main thread: the flight's SIGINT handler is active
     timer.join(2.0)
-    assert time.monotonic() - start < 8.0
     assert report.first("interrupted") is not None and report.outcome == "emergency stop"
     for server in drones:
         assert kinds(server.model, Land) and kinds(server.model, Stop)

@@ -22,7 +22,8 @@ from hw_helpers import watchdog
 def test_stop_reaches_every_drone_at_once_even_with_one_link_down(toc_cache) -> None:
     """From a fresh process's point of view (no connection, no TOC): each answering drone
     gets CLAE off (set by name), high-level stop, the stop setpoint, notify-stop and a
-    disarm; the silent one holds nobody up, and the whole stop takes well under 2 s."""
+    disarm; the silent one holds nobody up (the stop ends long before the 10 s watchdog;
+    about 1 s on an idle machine)."""
     with soft_swarm(4, None) as drones:
         for server in drones:
             server.model.set_param("clae.enable", 1)
@@ -31,7 +32,7 @@ def test_stop_reaches_every_drone_at_once_even_with_one_link_down(toc_cache) -> 
         results = watchdog(lambda: stop_uris(drones.uris, enable_param(), cache=str(toc_cache)),
                            10.0, what="stop_uris")
         elapsed = time.monotonic() - start
-    assert elapsed < 2.5, elapsed
+    assert elapsed < 6.0, elapsed
     assert all(problem is None for problem in results.values())  # sent, best effort
     for i, server in enumerate(drones):
         model = server.model

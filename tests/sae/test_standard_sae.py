@@ -81,7 +81,8 @@ def test_load_rejects_wrong_shape_and_architecture(tmp_path, trained):
     with pytest.raises(ClaeError, match=r"tensor 'W_dec' has shape \(64, 30\).*d_sae=32"):
         load_sae(tmp_path / "sae")
     cfg_path.write_text(json.dumps({**cfg, "architecture": "gated"}))
-    with pytest.raises(UnknownNameError, match="unknown SAE basis 'gated'; available: standard"):
+    with pytest.raises(UnknownNameError,
+                       match="unknown SAE basis 'gated'; available: .*standard"):
         load_sae(tmp_path / "sae")
     cfg_path.write_text(json.dumps({k: v for k, v in cfg.items() if k != "architecture"}))
     with pytest.raises(ClaeError, match="missing field 'architecture'"):
