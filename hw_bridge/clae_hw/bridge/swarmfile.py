@@ -198,16 +198,24 @@ def _drones(value: Any, check: _Checker) -> tuple[DroneSpec, ...]:
     return tuple(drones)
 
 
+def _listed(table: dict, key: str, section: str, what: str, limit: int,
+            check: _Checker) -> list:
+    """``table[key]`` (default empty), a list of at most ``limit`` items (the firmware's
+    capacity), else an error naming ``section.key``."""
+    items = table.get(key, [])
+    if not isinstance(items, list):
+        raise check.fail(f"{section}.{key}", f"expected a list of {what}, got {items!r}")
+    if len(items) > limit:
+        raise check.fail(f"{section}.{key}", f"{len(items)} {section}; the firmware holds at "
+                                             f"most {limit}")
+    return items
+
+
 def _obstacles(value: Any, check: _Checker, limit: int) -> tuple[tuple, float]:
     table = check.table(value, "obstacles")
     check.keys(table, "obstacles", OBSTACLE_KEYS)
     radius = check.number(table.get("radius", 0.3), "obstacles.radius", positive=True)
-    xy = table.get("xy", [])
-    if not isinstance(xy, list):
-        raise check.fail("obstacles.xy", f"expected a list of [x, y] pairs, got {xy!r}")
-    if len(xy) > limit:
-        raise check.fail("obstacles.xy", f"{len(xy)} obstacles; the firmware holds at most "
-                                         f"{limit}")
+    xy = _listed(table, "xy", "obstacles", "[x, y] pairs", limit, check)
     rows = tuple(check.vector(p, f"obstacles.xy[{i}]", 2, "[x, y] (m)")
                  for i, p in enumerate(xy))
     return rows, radius
@@ -217,12 +225,7 @@ def _cameras(value: Any, check: _Checker, limit: int) -> tuple[tuple, float]:
     table = check.table(value, "cameras")
     check.keys(table, "cameras", CAMERA_KEYS)
     radius = check.number(table.get("radius", 2.5), "cameras.radius", positive=True)
-    rows = table.get("rows", [])
-    if not isinstance(rows, list):
-        raise check.fail("cameras.rows", f"expected a list of [x, y, fx, fy] rows, got {rows!r}")
-    if len(rows) > limit:
-        raise check.fail("cameras.rows", f"{len(rows)} cameras; the firmware holds at most "
-                                         f"{limit}")
+    rows = _listed(table, "rows", "cameras", "[x, y, fx, fy] rows", limit, check)
     out = []
     for i, row in enumerate(rows):
         name = f"cameras.rows[{i}]"

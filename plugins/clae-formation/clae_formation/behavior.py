@@ -9,7 +9,7 @@ from typing import Any
 import torch
 
 from clae_formation.geometry import group_error_per_robot, neighbor_error, radial_error, teammates
-from clae_formation.terms import FormationShape, shape_error
+from clae_formation.terms import FormationShape, combine_shape
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
 
 TEAMMATES = 3  # phi_1..3: every teammate of a 4-robot group, nearest first
@@ -94,10 +94,11 @@ class FormationBehavior(Behavior):
         pos, groups, side = state.pos, context.groups, context.side
         _, dist = teammates(pos, groups)
         group = group_error_per_robot(pos, groups, side)
+        neighbor = neighbor_error(pos, groups, side, dist)
+        radial = radial_error(pos, groups, side)
+        shape = combine_shape(group, neighbor, radial, self.shape.alpha, self.shape.beta)
         return {"group_error": group, "group_error_target": torch.zeros_like(group),
-                "neighbor_error": neighbor_error(pos, groups, side),
-                "radial_error": radial_error(pos, groups, side),
-                "shape_error": shape_error(pos, groups, side, self.shape.alpha, self.shape.beta),
+                "neighbor_error": neighbor, "radial_error": radial, "shape_error": shape,
                 "teammate_spacing": dist[..., :2].mean(-1)}
 
     def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:

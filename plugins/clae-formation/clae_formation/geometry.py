@@ -72,9 +72,12 @@ def teammates(pos: torch.Tensor, groups: torch.Tensor) -> tuple[torch.Tensor, to
     return near.indices, near.values
 
 
-def neighbor_error(pos: torch.Tensor, groups: torch.Tensor, side: float) -> torch.Tensor:
-    """[E, N] neighbour error ``E_nbr`` (m): the 2 nearest teammates against ``side``."""
-    _, dist = teammates(pos, groups)
+def neighbor_error(pos: torch.Tensor, groups: torch.Tensor, side: float,
+                   dist: torch.Tensor | None = None) -> torch.Tensor:
+    """[E, N] neighbour error ``E_nbr`` (m): the 2 nearest teammates against ``side``
+    (``dist``: :func:`teammates`' distances when the caller has them already)."""
+    if dist is None:
+        _, dist = teammates(pos, groups)
     return (dist[..., :2] - side).abs().mean(-1)
 
 

@@ -15,8 +15,16 @@ def shape_error(pos: torch.Tensor, groups: torch.Tensor, side: float,
                 alpha: tuple[float, float] = (0.6, 0.4),
                 beta: tuple[float, float] = (0.75, 0.25)) -> torch.Tensor:
     """[E, N] ``alpha_grp E_G + alpha_loc (beta_nbr E_nbr + beta_rad E_rad)`` (m)."""
-    local = beta[0] * neighbor_error(pos, groups, side) + beta[1] * radial_error(pos, groups, side)
-    return alpha[0] * group_error_per_robot(pos, groups, side) + alpha[1] * local
+    return combine_shape(group_error_per_robot(pos, groups, side),
+                         neighbor_error(pos, groups, side), radial_error(pos, groups, side),
+                         alpha, beta)
+
+
+def combine_shape(group: torch.Tensor, neighbor: torch.Tensor, radial: torch.Tensor,
+                  alpha: tuple[float, float] = (0.6, 0.4),
+                  beta: tuple[float, float] = (0.75, 0.25)) -> torch.Tensor:
+    """The shape error from its three parts (each [E, N], m)."""
+    return alpha[0] * group + alpha[1] * (beta[0] * neighbor + beta[1] * radial)
 
 
 @dataclass

@@ -71,6 +71,7 @@ class StealthBehavior(Behavior):
     def __init__(self, config: StealthConfig | None = None):
         self.config = config or StealthConfig()
         self.zone = ZonePenalty()
+        self.margin = MarginPenalty(margin=self.config.margin, exponent=self.config.exponent)
         self.goal = GoalShare()
 
     def reset(self, state: Any, world: Any) -> StealthContext:
@@ -87,9 +88,8 @@ class StealthBehavior(Behavior):
     def task_reward(self, state: Any, context: StealthContext
                     ) -> list[tuple[float, torch.Tensor]]:
         """``[(w_zone, zone), (w_margin, margin), (w_goal, goal)]``."""
-        margin = MarginPenalty(margin=self.config.margin, exponent=self.config.exponent)
         return [(self.config.w_zone, self.zone.compute(state, context)),
-                (self.config.w_margin, margin.compute(state, context)),
+                (self.config.w_margin, self.margin.compute(state, context)),
                 (self.config.w_goal, self.goal.compute(state, context))]
 
     def record_columns(self, state: Any, context: StealthContext) -> dict[str, torch.Tensor]:
