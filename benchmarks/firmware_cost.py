@@ -45,7 +45,6 @@ from fw_cycles import (  # noqa: E402
     ram_savings,
     step_cycles,
 )
-from fw_host import HostCore, build_host  # noqa: E402
 from fw_target import (  # noqa: E402
     build_bench,
     build_target,
@@ -59,6 +58,7 @@ from fw_target import (  # noqa: E402
 from sim_throughput import load  # noqa: E402
 
 from clae_sdk.export import export_firmware, load_bundle  # noqa: E402
+from clae_sdk.export.host import HostCore, build_host  # noqa: E402
 
 SECTION = "## Firmware cost"
 DOC = ROOT / "docs" / "benchmarks.md"

@@ -152,6 +152,23 @@ void clae_host_swarm_set_formation(int i, int32_t group, float side) {
   swarm_side[i] = side;
 }
 
+/* Robot i starts a new episode: identity params, steering tick 0 (what the app does when
+ * clae.enable goes to 1). */
+void clae_host_swarm_reset_robot(int i) { clae_robot_reset_params(&swarm[i], clae_model()); }
+
+/* Every robot i hears every other robot j (its position, velocity and formation group, as
+ * the P2P broadcast carries them) at now_ms; pos / vel [n][3]. */
+void clae_host_swarm_hear_all(int n, const float *pos, const float *vel, uint32_t now_ms) {
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      if (j != i) {
+        clae_neighbors_update(&swarm[i].neighbors, (uint8_t)j, swarm_group[j], pos + 3 * j,
+                              vel + 3 * j, now_ms);
+      }
+    }
+  }
+}
+
 /* Robot i's step counter of the steering policy (its action_repeat phase). */
 void clae_host_swarm_set_tick(int i, uint32_t tick) { swarm[i].tick = tick; }
 
@@ -219,8 +236,34 @@ uint32_t clae_host_robot_step(int i, const float *pos, const float *vel, const f
   return out.flags;
 }
 
+/* One step of the robots with active[i] != 0 among n (steering on where steer[i] != 0),
+ * without hearing (clae_host_swarm_hear_all first): pos / vel / omega / goal / v_ref
+ * [n][3], rot [n][9]; outputs per robot as in clae_host_robot_step, stacked over all n
+ * (rows of inactive robots untouched); steered [n], flags [n]. */
+void clae_host_swarm_step_active(int n, const int32_t *active, const int32_t *steer,
+                                 const float *pos, const float *vel, const float *rot,
+                                 const float *omega, const float *goal, const float *v_ref,
+                                 uint32_t now_ms, float *obs, float *fused, float *edited,
+                                 float *selected, float *params, float *actions,
+                                 int32_t *neighbors, int32_t *steered, uint32_t *flags) {
+  const clae_model_t *m = clae_model();
+  const int d = 3 * m->base->hidden;
+  const int k = m->steer ? m->steer->num_latents : 0, p = m->steer ? m->steer->num_params : 0;
+  for (int i = 0; i < n; ++i) {
+    if (!active[i]) {
+      continue;
+    }
+    flags[i] = clae_host_robot_step(i, pos + 3 * i, vel + 3 * i, rot + 9 * i, omega + 3 * i,
+                                    goal + 3 * i, v_ref + 3 * i, now_ms, steer[i],
+                                    obs + i * CLAE_OBS_DIM, fused + i * d, edited + i * d,
+                                    selected + i * k, params + i * p,
+                                    actions + i * CLAE_ACTION_DIM, neighbors + i,
+                                    steered + i);
+  }
+}
+
 /* One step of the whole swarm (n robots, every robot hears every other, with its group, at
- * now_ms first):
+ * now_ms first, then every robot steps with the same steer):
  * pos / vel / omega / goal / v_ref [n][3], rot [n][9]; outputs per robot as in
  * clae_host_robot_step, stacked; steered [n], flags [n]. */
 void clae_host_swarm_step(int n, const float *pos, const float *vel, const float *rot,
@@ -228,24 +271,15 @@ void clae_host_swarm_step(int n, const float *pos, const float *vel, const float
                           uint32_t now_ms, int steer, float *obs, float *fused, float *edited,
                           float *selected, float *params, float *actions, int32_t *neighbors,
                           int32_t *steered, uint32_t *flags) {
-  const clae_model_t *m = clae_model();
-  const int d = 3 * m->base->hidden;
-  const int k = m->steer ? m->steer->num_latents : 0, p = m->steer ? m->steer->num_params : 0;
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      if (j != i) {
-        clae_host_swarm_hear(i, j, swarm_group[j], pos + 3 * j, vel + 3 * j, now_ms);
-      }
-    }
+  static int32_t all[CLAE_HOST_MAX_ROBOTS], steers[CLAE_HOST_MAX_ROBOTS];
+  for (int i = 0; i < n && i < CLAE_HOST_MAX_ROBOTS; ++i) {
+    all[i] = 1;
+    steers[i] = steer;
   }
-  for (int i = 0; i < n; ++i) {
-    flags[i] = clae_host_robot_step(i, pos + 3 * i, vel + 3 * i, rot + 9 * i, omega + 3 * i,
-                                    goal + 3 * i, v_ref + 3 * i, now_ms, steer,
-                                    obs + i * CLAE_OBS_DIM, fused + i * d, edited + i * d,
-                                    selected + i * k, params + i * p,
-                                    actions + i * CLAE_ACTION_DIM, neighbors + i,
-                                    steered + i);
-  }
+  clae_host_swarm_hear_all(n, pos, vel, now_ms);
+  clae_host_swarm_step_active(n, all, steers, pos, vel, rot, omega, goal, v_ref, now_ms, obs,
+                              fused, edited, selected, params, actions, neighbors, steered,
+                              flags);
 }
 
 /* Scalar kernels, for accuracy tests. */

@@ -111,39 +111,73 @@ def _uris(uris: list[str] | None, swarm: Path | None) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- sim
+FORMATION_BUNDLE = Path(__file__).resolve().parents[2] / "clae_sdk" / "artifacts" / \
+    "formation" / "clae"
+
+
 @hw_app.command("sim")
 def sim(
-    drones: int = typer.Option(1, "--drones", "-n", min=1, help="How many Crazyflies."),
+    drones: int = typer.Option(8, "--drones", "-n", min=1, help="How many Crazyflies."),
     base_port: int = typer.Option(19850, help="UDP port of drone 0; drone i is on base + i."),
     host: str = typer.Option("127.0.0.1", help="Address to serve on."),
     loss: float = typer.Option(0.0, min=0.0, max=1.0,
                                help="Drop each packet, both ways, with this probability."),
     latency_ms: float = typer.Option(0.0, min=0.0, help="Delay every outgoing packet (ms)."),
-    seed: int = typer.Option(0, help="Seed of the loss draws (drone i uses seed + i)."),
-    spacing: float = typer.Option(0.5, help="Start x of drone i is spacing * i (m)."),
+    seed: int = typer.Option(0, help="Seed of the world's episode (and of the loss draws: "
+                                     "drone i uses seed + i)."),
     seconds: float = typer.Option(0.0, min=0.0, help="Stop after this long (0: until Ctrl-C)."),
-    bundle: Path | None = typer.Option(None, help="Serve clae.wHash of this bundle (as a "
-                                                  "firmware built from it would)."),
-    weights_hash: str | None = typer.Option(None, help="Serve this clae.wHash (hex, e.g. "
-                                                       "0xf543e12e) instead."),
+    bundle: Path | None = typer.Option(None, help="The bundle the drones' firmware is built "
+                                                  "from (its C core flies them; clae.wHash "
+                                                  "is its hash). Default: the shipped "
+                                                  "formation CLAE bundle."),
+    scenario: str = typer.Option("random_to_square", help="The SDK scenario whose episode "
+                                                          "the world is (starts, goals, "
+                                                          "groups, obstacles, cameras)."),
+    swarm_file: Path = typer.Option(Path("sim_swarm.toml"), help="Where to write the swarm "
+                                                                 "file of the episode, for "
+                                                                 "clae hw deploy / fly."),
+    record: Path | None = typer.Option(None, help="Write the world's ticks here (.npz) at "
+                                                  "the end (clae_hw.sitl.replay compares "
+                                                  "them with the SDK's simulation)."),
+    hover: bool = typer.Option(False, "--hover", help="No world: drones that only move as "
+                                                      "high-level commands say (protocol "
+                                                      "tests; --spacing places them)."),
+    spacing: float = typer.Option(0.5, help="--hover: start x of drone i is spacing * i (m)."),
+    weights_hash: str | None = typer.Option(None, help="--hover: serve this clae.wHash (hex, "
+                                                       "e.g. 0xf543e12e)."),
 ) -> None:
-    """Run N software Crazyflies that cflib reaches at udp://HOST:BASE+i (the app's
-    obstacle / camera uploads and mode emulated, so clae hw deploy / fly work on them)."""
+    """Run N software Crazyflies that cflib reaches at udp://HOST:BASE+i, flying one SDK
+    simulator episode with the firmware's C core (or, with --hover, without physics)."""
     from clae_hw.appsource import load_tocs
+    from clae_hw.bridge.bundle import load_bundle_info
     from clae_hw.sitl import ClaeAppModel, with_weights_hash
     from clae_hw.sitl.swarm import SoftSwarm
 
     tocs = load_tocs()
-    served = None
-    if bundle is not None or weights_hash is not None:
-        from clae_hw.bridge.bundle import load_bundle_info
+    world = None
+    if hover:
+        served = None
+        if bundle is not None or weights_hash is not None:
+            served = load_bundle_info(bundle).weights_hash if bundle is not None else \
+                int(weights_hash, 16)  # type: ignore[arg-type]
+            tocs = with_weights_hash(tocs, served)
 
-        served = load_bundle_info(bundle).weights_hash if bundle is not None else \
-            int(weights_hash, 16)  # type: ignore[arg-type]
+        def make_model(i: int, tocs: Any) -> Any:
+            return ClaeAppModel(params=tocs.params.defaults(), start=(spacing * i, 0.0, 0.0))
+    else:
+        from clae_hw.sitl.world import SimWorld
+
+        bundle = bundle or FORMATION_BUNDLE
+        info = load_bundle_info(bundle)
+        served = info.weights_hash
         tocs = with_weights_hash(tocs, served)
+        typer.echo(f"building the C core of {bundle} ...")
+        world = SimWorld(bundle, scenario, seed, drones, tocs.params.defaults(),
+                         core_cache=Path.home() / ".cache" / "clae" / "hw-sim",
+                         record=record is not None)
 
-    def make_model(i: int, tocs: Any) -> ClaeAppModel:
-        return ClaeAppModel(params=tocs.params.defaults(), start=(spacing * i, 0.0, 0.0))
+        def make_model(i: int, tocs: Any) -> Any:
+            return world.drones[i]
 
     with SoftSwarm(drones, base_port, host, loss=loss, latency_ms=latency_ms, seed=seed,
                    spacing=spacing, tocs=tocs, make_model=make_model) as swarm:
@@ -159,6 +193,13 @@ def sim(
         typer.echo(f"{len(swarm)} software Crazyflie(s), {len(swarm.tocs.params)} params, "
                    f"{len(swarm.tocs.logs)} log variables; loss {loss:g}, latency "
                    f"{latency_ms:g} ms{hash_note}")
+        if world is not None:
+            from clae_hw.sitl.world import swarm_file_text
+
+            swarm_file.write_text(swarm_file_text(world, swarm.uris, info.behavior or "velocity"))
+            typer.echo(f"world: scenario {scenario}, seed {seed}, the C core of {bundle}; "
+                       f"swarm file {swarm_file} (clae hw fly --swarm {swarm_file} --deploy)")
+            world.start()
         for uri in swarm.uris:
             typer.echo(uri)
         typer.echo("Ctrl-C stops." if seconds == 0 else f"running for {seconds:g} s")
@@ -172,6 +213,11 @@ def sim(
                     break
         except KeyboardInterrupt:
             pass
+        if world is not None:
+            world.close()
+            if record is not None:
+                world.record().save(record)
+                typer.echo(f"recorded {world.tick} ticks to {record}")
         cpu = swarm.reactor.cpu_seconds
         typer.echo(f"stopped; log packets sent: {sum(s.stats['log_data'] for s in swarm)}, "
                    f"reactor CPU {cpu:.2f} s")

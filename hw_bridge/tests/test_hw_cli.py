@@ -15,7 +15,8 @@ from typer.testing import CliRunner
 
 def test_plugin_entry_point_and_hw_sim_command() -> None:
     """The ``clae`` entry point ``hw`` is this package; its hook adds ``clae hw``; ``clae
-    hw sim --drones 2`` serves two drones cflib connects to, then stops after --seconds."""
+    hw sim --hover --drones 2`` serves two drones cflib connects to, then stops after
+    --seconds."""
     points = {ep.name: ep.value for ep in metadata.entry_points(group="clae")}
     assert points.get("hw") == "clae_hw"
     app = typer.Typer()
@@ -29,8 +30,8 @@ def test_plugin_entry_point_and_hw_sim_command() -> None:
     result: dict[str, object] = {}
 
     def run() -> None:
-        result["out"] = CliRunner().invoke(app, ["hw", "sim", "--drones", "2", "--base-port",
-                                                 str(base), "--seconds", "2.5"])
+        result["out"] = CliRunner().invoke(app, ["hw", "sim", "--hover", "--drones", "2",
+                                                 "--base-port", str(base), "--seconds", "2.5"])
 
     thread = threading.Thread(target=run, daemon=True)
     thread.start()

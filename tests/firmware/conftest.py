@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 import torch
 from fw_bundles import ALL, LAYOUT, RANDOM, SHIPPED, STEERING, random_bundle, shipped_layout
-from fw_host import HostCore, build_host
 
 from clae_sdk.export import FirmwareBundle, export_firmware, load_bundle
+from clae_sdk.export.host import HostCore, build_host
 from clae_sdk.policies.checkpoint import SHIPPED_DIR
 
 

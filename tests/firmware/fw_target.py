@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fw_host import FIRMWARE
+
+from clae_sdk.export.host import FIRMWARE
 
 ARM_GCC, ARM_SIZE, ARM_NM = "arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm"
 QEMU = "qemu-system-arm"

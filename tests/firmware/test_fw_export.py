@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import torch
 from fw_bundles import random_bundle
-from fw_host import FIRMWARE
 
 from clae_sdk.cli import main
 from clae_sdk.errors import ClaeError
 from clae_sdk.export import HEADER_NAME, export_firmware, load_bundle
+from clae_sdk.export.host import FIRMWARE
 from clae_sdk.export.limits import LIMITS
 from clae_sdk.policies.checkpoint import SHIPPED_DIR
 
@@ -277,7 +277,7 @@ def test_refuses_a_bad_action_repeat(tmp_path, value):
 def test_error_preserving_sae_is_not_bound_by_the_latent_limit(tmp_path):
     bundle = random_bundle(tmp_path / "b", d_sae=600, latents=(1, 599),
                            splice="error_preserving")
-    from fw_host import HostCore, build_host
+    from clae_sdk.export.host import HostCore, build_host
 
     header = export_firmware(bundle, tmp_path / "out").path.read_text()
     assert "#define CLAE_MODEL_D_SAE 600\n" in header and "clae_w_sae_enc_w[120]" in header
@@ -286,7 +286,7 @@ def test_error_preserving_sae_is_not_bound_by_the_latent_limit(tmp_path):
 
 
 def test_the_core_check_refuses_a_splice_that_disagrees_with_the_sae_layout(tmp_path):
-    from fw_host import HostCore, build_host
+    from clae_sdk.export.host import HostCore, build_host
 
     bundle = random_bundle(tmp_path / "b", splice="error_preserving", latents=(3, 5))
     path = export_firmware(bundle, tmp_path / "w").path

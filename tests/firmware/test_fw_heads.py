@@ -18,9 +18,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-from fw_host import FIRMWARE
 from fw_reference import TOL
 
+from clae_sdk.export.host import FIRMWARE
 from clae_sdk.export.limits import BEHAVIORS, LIMITS
 from clae_sdk.plugins import get
 

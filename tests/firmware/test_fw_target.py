@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from fw_bench import host_results, recorded_robots, write_inputs
 from fw_cycles import LOWER, UPPER, disassemble, stall_cycles, step_cycles
-from fw_host import FIRMWARE
 from fw_target import (
     ARM_GCC,
     QEMU,
@@ -32,6 +31,7 @@ from fw_target import (
 )
 
 from clae_sdk.export import export_firmware
+from clae_sdk.export.host import FIRMWARE
 
 needs_arm = pytest.mark.skipif(not have(ARM_GCC), reason=(
     "arm-none-eabi-gcc missing: `make firmware-toolchain` installs Debian's "

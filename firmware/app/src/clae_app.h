@@ -33,6 +33,8 @@ typedef struct {
   float max_z;
   float obstacle_radius;
   float camera_radius; /* camera head: surveillance radius R (m) */
+  uint16_t link_timeout_ms; /* ground-link watchdog: land after this long without a
+                               heartbeat (0: off) */
 } clae_app_settings_t;
 
 extern clae_app_settings_t clae_app_settings;
@@ -54,6 +56,7 @@ typedef struct {
   uint8_t mode;
   uint8_t obstacles;
   uint8_t cameras;
+  uint8_t link_lost;  /* 1: the ground-link watchdog fired */
 } clae_app_telemetry_t;
 
 extern clae_app_telemetry_t clae_app_telemetry;
@@ -90,8 +93,15 @@ void clae_app_p2p_init(uint8_t own_id);
 void clae_app_p2p_broadcast(uint8_t group, const float pos[3], const float vel[3]);
 void clae_app_p2p_drain(clae_neighbor_table_t *table);
 
+/* Ground-link watchdog (clae_app_link.c): heartbeats from the app channel, checked by the
+ * app task every step, read by the controller. */
+#define CLAE_APP_HEARTBEAT 5 /* app-channel packet [5]: the ground station is there */
+void clae_app_link_heard(uint32_t now_ms);
+void clae_app_link_update(uint32_t now_ms);
+bool clae_app_link_lost(void);
+
 /* A-priori obstacles and cameras uploaded over the app channel (see firmware/README.md). */
-void clae_app_obstacles_poll(void);
+void clae_app_obstacles_poll(uint32_t now_ms);
 const clae_obstacles_t *clae_app_obstacles(void);
 void clae_app_obstacles_set_radius(float radius);
 const clae_cameras_t *clae_app_cameras(void);

@@ -7,7 +7,11 @@
  *   - the state estimate is lost (not finite, outside clae.maxXY / clae.maxZ, or tumbled);
  *   - the core reports a non-finite state or base-policy output (the core itself already
  *     falls back to the unedited base policy when only the steering output is not finite);
- *   - no fresh command arrived for CLAE_APP_COMMAND_TIMEOUT ms.
+ *   - no fresh command arrived for CLAE_APP_COMMAND_TIMEOUT ms;
+ *   - the ground link is lost (no heartbeat for clae.linkTmo ms, clae_app_link.c).
+ * The ground-link watchdog also lands an airborne drone with clae.enable = 0 (the
+ * commander's setpoints stop counting while the ground station is gone); that landing
+ * ends, and the commander flies again, when heartbeats come back.
  * Landing is the PID controller: with a good estimate a level descent at clae.landVz until
  * below 5 cm; with a lost estimate a level attitude hold while the thrust ramps from
  * clae.landThr to 0 in clae.landSec. Then the motors are off. */
@@ -100,15 +104,19 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                          const sensorData_t *sensors, const state_t *state,
                          const stabilizerStep_t tick) {
   const bool lost = estimate_lost(state);
+  const bool link_lost = clae_app_link_lost();
   clae_app_put_snapshot(state, sensors, setpoint, tick, lost);
   if (!clae_app_settings.enable) {
-    mode = CLAE_MODE_OFF;
-    control->controlMode = controlModeLegacy;
-    controllerPid(control, setpoint, sensors, state, tick);
-    clae_app_telemetry.mode = mode;
-    return;
-  }
-  if (mode == CLAE_MODE_OFF) {
+    if (link_lost && mode == CLAE_MODE_OFF && state->position.z > LANDED_HEIGHT) {
+      start_landing(tick, lost); /* the ground station is gone: land on our own */
+    } else if (!link_lost || mode == CLAE_MODE_OFF) {
+      mode = CLAE_MODE_OFF;
+      control->controlMode = controlModeLegacy;
+      controllerPid(control, setpoint, sensors, state, tick);
+      clae_app_telemetry.mode = mode;
+      return;
+    }
+  } else if (mode == CLAE_MODE_OFF) {
     mode = CLAE_MODE_FLYING;
     mode_since = tick;
   }
@@ -119,6 +127,8 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                           (!command.valid || command.tick < mode_since);
     if (lost) {
       start_landing(tick, true);
+    } else if (link_lost) {
+      start_landing(tick, false);
     } else if (starting) {
       controllerPid(control, setpoint, sensors, state, tick); /* until the first command */
     } else if (!command_usable(&command, tick)) {

@@ -1,7 +1,8 @@
 /* CLAE steering app: the 100 Hz task running the core from the state estimate.
  *
- * Each step: take the controller's latest state snapshot, queued neighbour states and
- * uploaded obstacles and cameras; run clae_step; hand the motor forces to the controller; broadcast
+ * Each step: read the app channel (obstacle / camera uploads, the ground station's
+ * heartbeat) and check the ground link; take the controller's latest state snapshot and
+ * queued neighbour states; run clae_step; hand the motor forces to the controller; broadcast
  * the own state; update the logs. The controller (clae_app_controller.c) applies the
  * forces at 1 kHz and owns every fallback. */
 #include <math.h>
@@ -123,7 +124,8 @@ void appMain(void) {
   while (1) {
     vTaskDelayUntil(&wake, M2T(CLAE_APP_PERIOD_MS));
     const uint32_t now_ms = T2M(xTaskGetTickCount());
-    clae_app_obstacles_poll();
+    clae_app_obstacles_poll(now_ms);
+    clae_app_link_update(now_ms);
     clae_app_p2p_drain(&robot.neighbors);
     clae_app_snapshot_t snap;
     if (!clae_app_get_snapshot(&snap)) {

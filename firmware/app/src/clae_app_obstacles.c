@@ -8,7 +8,7 @@
  * Cameras, the same way: command u8 (3: cameras, 4: clear), first u8, total u8, n u8 (0..1),
  * then n (x, y, facing x, facing y) float32 rows (world; a unit facing vector); a total
  * above CLAE_MAX_CAMERAS keeps the first CLAE_MAX_CAMERAS. The radius is the param
- * clae.camR. */
+ * clae.camR. A packet [5] is the ground station's heartbeat (clae_app_link.c). */
 #include <string.h>
 
 #include "app_channel.h"
@@ -43,7 +43,11 @@ static void handle_cameras(const uint8_t *p, size_t size) {
   }
 }
 
-static void handle(const uint8_t *p, size_t size) {
+static void handle(const uint8_t *p, size_t size, uint32_t now_ms) {
+  if (size >= 1 && p[0] == CLAE_APP_HEARTBEAT) {
+    clae_app_link_heard(now_ms);
+    return;
+  }
   if (size >= 1 && p[0] == CLAE_OBSTACLES_CLEAR) {
     clae_obstacles_set(&active, NULL, 0, radius);
     return;
@@ -73,11 +77,11 @@ static void handle(const uint8_t *p, size_t size) {
   }
 }
 
-void clae_app_obstacles_poll(void) {
+void clae_app_obstacles_poll(uint32_t now_ms) {
   uint8_t packet[APPCHANNEL_MTU];
   size_t size;
   while ((size = appchannelReceiveDataPacket(packet, sizeof packet, 0)) > 0) {
-    handle(packet, size);
+    handle(packet, size, now_ms);
   }
   clae_app_telemetry.obstacles = (uint8_t)active.count;
   clae_app_telemetry.cameras = (uint8_t)cameras.count;

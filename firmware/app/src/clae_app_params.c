@@ -22,6 +22,7 @@ clae_app_settings_t clae_app_settings = {
     .max_z = 4.0f,
     .obstacle_radius = 0.3f,
     .camera_radius = CLAE_DEFAULT_CAMERA_RADIUS,
+    .link_timeout_ms = 1000,
 };
 
 clae_app_telemetry_t clae_app_telemetry;
@@ -74,6 +75,7 @@ PARAM_ADD(PARAM_FLOAT, maxXY, &clae_app_settings.max_xy)
 PARAM_ADD(PARAM_FLOAT, maxZ, &clae_app_settings.max_z)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, obsR, &clae_app_settings.obstacle_radius, radius_changed)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, camR, &clae_app_settings.camera_radius, camera_radius_changed)
+PARAM_ADD(PARAM_UINT16, linkTmo, &clae_app_settings.link_timeout_ms)
 PARAM_GROUP_STOP(clae)
 
 LOG_GROUP_START(claeEdit)
@@ -123,4 +125,5 @@ LOG_ADD(LOG_UINT8, mode, &clae_app_telemetry.mode)
 LOG_ADD(LOG_UINT8, nbrs, &clae_app_telemetry.neighbors)
 LOG_ADD(LOG_UINT8, obstacles, &clae_app_telemetry.obstacles)
 LOG_ADD(LOG_UINT8, cameras, &clae_app_telemetry.cameras)
+LOG_ADD(LOG_UINT8, linkLost, &clae_app_telemetry.link_lost)
 LOG_GROUP_STOP(claeCtl)

@@ -4,12 +4,15 @@
 Phases (every drone in parallel; the safety checks and the telemetry run throughout):
 
 1. **preflight**: log blocks running, a fresh and finite state estimate from every drone,
-   each within ``start_tolerance`` of its swarm-file ``start`` (if given), armed. Any
-   failure: nothing takes off.
+   each within ``start_tolerance`` (xy) of its swarm-file ``start`` (if given), armed. Any
+   failure: nothing takes off. From here to the end the heartbeat runs (``Heartbeat``: the
+   firmware lands a drone on its own when it stops).
 2. **take-off**: high-level ``takeoff(height, takeoff_seconds)``, resent to a drone whose
    estimate has not started to climb; a drone below half the height at the end is excluded
-   (and landed) instead of being handed to CLAE.
-3. **run**: ``clae.enable = 1`` (confirmed) and ``seconds`` of flight.
+   (and landed) instead of being handed to CLAE. Drones with an airborne ``start``
+   (z > 0) then fly there (``go_to`` in ``position_seconds``, heading kept).
+3. **run**: ``clae.enable = 1`` (written to every drone in parallel, each confirmed) and
+   ``seconds`` of flight.
 4. **landing**: every drone still flying gets the land sequence and the bridge waits
    until all are down (or ``land_seconds`` + 2 s), then stops their motors
    (high-level ``stop``) and disarms.
@@ -33,6 +36,7 @@ from typing import Any
 
 from clae_hw.bridge import commands
 from clae_hw.bridge.errors import BridgeError
+from clae_hw.bridge.heartbeat import Heartbeat
 from clae_hw.bridge.link import Drone, SwarmLink
 from clae_hw.bridge.names import AppNames
 from clae_hw.bridge.safety import ESTIMATE, LINK, SafetyPolicy, assess
@@ -168,6 +172,7 @@ class Flight:
         self._t0 = time.monotonic()
         self._lock = threading.Lock()
         self._land_all_reason: str | None = None
+        self.heartbeat = Heartbeat(link.drones)
 
     # ------------------------------------------------------------------ events
     def event(self, drone: int | None, kind: str, message: str) -> None:
@@ -196,9 +201,10 @@ class Flight:
                 self.event(None, "interrupted", "Ctrl-C before take-off: nothing took off")
                 return self.report
             self._t0 = time.monotonic()
+            self.heartbeat.start()
             if self.telemetry is not None:
                 self.telemetry.start()
-            airborne = self._takeoff()
+            airborne = self._takeoff() and self._to_starts()
             if airborne and not self.abort.is_set():
                 self._fly(seconds)
             self._land_everything()
@@ -206,6 +212,7 @@ class Flight:
             self.interrupt()
             self._land_everything()
         finally:
+            self.heartbeat.stop()
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)
         if self.abort.is_set() and self.report.outcome not in ("interrupted", "emergency stop"):
@@ -233,11 +240,11 @@ class Flight:
             start = self.spec.drones[drone.index].start
             if start is not None and view.finite():
                 pos = view.vector(("stateEstimate.x", "stateEstimate.y", "stateEstimate.z"))
-                off = math.dist(pos, start)
+                off = math.dist(pos[:2], start[:2])
                 if off > self.settings.start_tolerance:
                     problems.append(
                         f"{drone.label}: at ({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}), "
-                        f"{off:.2f} m from its start {list(start)} (limit "
+                        f"{off:.2f} m (xy) from its start {list(start)} (limit "
                         f"{self.settings.start_tolerance:g} m; swapped URIs?)")
         if problems:
             raise BridgeError("preflight failed, nothing took off: " + "; ".join(problems))
@@ -273,6 +280,25 @@ class Flight:
             if not z >= CLIMBED * height:
                 self._exclude(drone, ESTIMATE, f"did not take off (z = {z:.2f} m after "
                                                f"{duration:g} s)")
+        return bool(self.active)
+
+    def _to_starts(self) -> bool:
+        """Fly each drone with an airborne start there (heading kept); True if any flies."""
+        duration = self.settings.position_seconds
+        moving = [d for d in self.active if (start := self.spec.drones[d.index].start)
+                  is not None and start[2] > 0]
+        if not moving or self.abort.is_set():
+            return bool(self.active)
+        for drone in moving:
+            x, y, z = self.spec.drones[drone.index].start  # type: ignore[misc]
+            yaw = math.radians(drone.state.view().values.get("stateEstimate.yaw", 0.0))
+            for _ in range(2):  # unanswered packets: twice
+                drone.cf.high_level_commander.go_to(x, y, z, yaw, duration)
+        self.event(None, "position", f"to the starts in {duration:g} s ({len(moving)} drones)")
+        end = time.monotonic() + duration + 0.3
+        while time.monotonic() < end and not self.abort.is_set():
+            self._tick()
+            time.sleep(TICK)
         return bool(self.active)
 
     def _fly(self, seconds: float) -> None:

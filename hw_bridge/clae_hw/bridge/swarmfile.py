@@ -11,7 +11,7 @@ TOML, one file per flight setup (see hw_bridge/README.md for the reference)::
     uri = "radio://0/80/2M/E7E7E7E701"
     goal = [2.0, 1.0, 1.0]                 # m, world
     group = 0                              # formation group (0..255)
-    start = [0.0, 0.0, 0.0]                # optional: checked against the estimate
+    start = [0.0, 0.0, 1.0]                # optional: where the steered episode starts
     vref = [0.0, 0.0, 0.0]                 # optional: velocity behavior's v* (m/s)
 
     [obstacles]                            # optional: a-priori cylinders
@@ -27,6 +27,11 @@ TOML, one file per flight setup (see hw_bridge/README.md for the reference)::
     takeoff_seconds = 2.0
     land_seconds = 3.0
     start_tolerance = 0.3
+    position_seconds = 2.0
+
+A drone's ``start``: before take-off the drone must stand within ``start_tolerance`` (xy)
+of it; a start above the floor (z > 0) is flown to after take-off (``go_to`` in
+``position_seconds``), so steering begins there.
 
 Every error names the file, the field and what is accepted.
 """
@@ -49,7 +54,8 @@ TOP_KEYS = ("behavior", "bundle", "side", "steer", "drones", "obstacles", "camer
 DRONE_KEYS = ("uri", "goal", "group", "start", "vref")
 OBSTACLE_KEYS = ("radius", "xy")
 CAMERA_KEYS = ("radius", "rows")
-FLIGHT_KEYS = ("height", "takeoff_seconds", "land_seconds", "start_tolerance")
+FLIGHT_KEYS = ("height", "takeoff_seconds", "land_seconds", "start_tolerance",
+               "position_seconds")
 UNIT_TOLERANCE = 1e-3
 
 
@@ -71,12 +77,14 @@ class DroneSpec:
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """Take-off height and durations, and how far a drone may sit from its ``start``."""
+    """Take-off height and durations, how far (xy) a drone may stand from its ``start``, and
+    the time to fly to an airborne start."""
 
     height: float = 1.0
     takeoff_seconds: float = 2.0
     land_seconds: float = 3.0
     start_tolerance: float = 0.3
+    position_seconds: float = 2.0
 
 
 @dataclass(frozen=True)

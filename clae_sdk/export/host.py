@@ -1,4 +1,8 @@
-"""The C core compiled for the host (``make -C firmware host``) and called through ctypes."""
+"""The onboard C core compiled for the host (``make -C firmware host``), called through ctypes.
+
+The firmware tests compare it with the torch models; the software Crazyflies of
+``clae hw sim`` fly with it. ``compile_core(bundle, cache)`` exports a bundle's weights
+header and builds the library once per weights hash."""
 
 from __future__ import annotations
 
@@ -19,11 +23,27 @@ DIM_NAMES = ("hidden", "feed_forward", "fused", "d_sae", "k", "P", "head_dim", "
 
 def build_host(weights: Path, build: Path) -> Path:
     """Compile the core with the header in ``weights`` into ``build/libclae_host.so``."""
+    if not (FIRMWARE / "Makefile").is_file():
+        raise FileNotFoundError(f"the firmware sources are not at {FIRMWARE} (the C core is "
+                                "built from a checkout of the SDK's repository)")
     done = subprocess.run(["make", "-s", "-C", str(FIRMWARE), "host", f"WEIGHTS={weights}",
                            f"BUILD={build}"], capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"host build failed:\n{done.stdout}\n{done.stderr}")
     return build / "libclae_host.so"
+
+
+def compile_core(bundle: Path, cache: Path) -> HostCore:
+    """The bundle's weights exported (once) and its core built (again only when the C
+    sources changed) under ``cache/<bundle source hash>/``."""
+    from clae_sdk.export.bundle import load_bundle
+    from clae_sdk.export.firmware import HEADER_NAME, export_firmware, source_hashes
+
+    digest, _ = source_hashes(load_bundle(bundle))
+    weights = cache / digest[:16] / "weights"
+    if not (weights / HEADER_NAME).is_file():
+        export_firmware(bundle, weights)
+    return HostCore(build_host(weights, cache / digest[:16] / "build"))  # make: if stale
 
 
 def f32(x) -> np.ndarray:
@@ -55,12 +75,16 @@ class HostCore:
                                            ctypes.c_uint32]
         L.clae_host_head.argtypes = [ctypes.c_int, ctypes.c_int] + [_F] * 4 + [
             ctypes.c_uint32, _F, _U]
+        L.clae_host_swarm_reset_robot.argtypes = [ctypes.c_int]
+        L.clae_host_swarm_hear_all.argtypes = [ctypes.c_int, _F, _F, ctypes.c_uint32]
         L.clae_host_swarm_set_tick.argtypes = [ctypes.c_int, ctypes.c_uint32]
         L.clae_host_robot_step.argtypes = [ctypes.c_int] + [_F] * 6 + [
             ctypes.c_uint32, ctypes.c_int] + [_F] * 6 + [_I, _I]
         L.clae_host_robot_step.restype = ctypes.c_uint32
         L.clae_host_swarm_step.argtypes = [ctypes.c_int] + [_F] * 6 + [
             ctypes.c_uint32, ctypes.c_int] + [_F] * 6 + [_I, _I, _U]
+        L.clae_host_swarm_step_active.argtypes = [ctypes.c_int, _I, _I] + [_F] * 6 + [
+            ctypes.c_uint32] + [_F] * 6 + [_I, _I, _U]
         L.clae_host_tanh.argtypes = [_F, ctypes.c_int, _F]
         L.clae_host_exp.argtypes = [_F, ctypes.c_int, _F]
         L.clae_host_rot_from_quat.argtypes = [_F, ctypes.c_int, _F]
@@ -143,6 +167,15 @@ class HostCore:
         assert dim > 0, f"the core has no head for behavior id {behavior}"
         return head[:dim], int(flags[0])
 
+    def reset_robot(self, i: int) -> None:
+        """Robot i starts an episode: identity params, steering tick 0."""
+        self.lib.clae_host_swarm_reset_robot(i)
+
+    def hear_all(self, pos, vel, now_ms: int) -> None:
+        """Every robot hears every other one (P2P), positions / velocities [n, 3]."""
+        pos = f32(pos)
+        self.lib.clae_host_swarm_hear_all(len(pos), pos, f32(vel), now_ms)
+
     def set_tick(self, i: int, tick: int) -> None:
         """Robot i's steered-step counter (the actor acts when tick % action_repeat == 0)."""
         self.lib.clae_host_swarm_set_tick(i, tick)
@@ -180,11 +213,30 @@ class HostCore:
         out["flags"] = flags
         return out
 
-    def tanh(self, x) -> np.ndarray:
+    def swarm_step_active(self, active, steer, pos, vel, rot, omega, goal, v_ref,
+                          now_ms: int) -> dict[str, np.ndarray]:
+        """One step of the robots with ``active[i]`` (steering where ``steer[i]``), without
+        hearing (``hear_all`` first); outputs [n, ...] (zeros for inactive rows)."""
+        n = len(pos)
+        out = self._outputs(n)
+        flags = np.zeros(n, np.uint32)
+        self.lib.clae_host_swarm_step_active(
+            n, np.ascontiguousarray(active, np.int32), np.ascontiguousarray(steer, np.int32),
+            f32(pos), f32(vel), f32(rot).reshape(n, 9), f32(omega), f32(goal), f32(v_ref),
+            now_ms, out["obs"], out["fused"], out["edited"], out["selected"], out["params"],
+            out["actions"], out["neighbors"], out["steered"], flags)
+        out["flags"] = flags
+        return out
+
+    def _each(self, fn, x) -> np.ndarray:
+        """``fn(x, n, y)`` of a scalar kernel over a float32 array ``x``."""
         x = f32(x)
         y = np.zeros_like(x)
-        self.lib.clae_host_tanh(x, len(x), y)
+        fn(x, len(x), y)
         return y
+
+    def tanh(self, x) -> np.ndarray:
+        return self._each(self.lib.clae_host_tanh, x)
 
     def rot_from_quat(self, q) -> np.ndarray:
         q = f32(q).reshape(-1, 4)
@@ -193,13 +245,7 @@ class HostCore:
         return rot.reshape(-1, 3, 3)
 
     def forces(self, actions) -> np.ndarray:
-        actions = f32(actions)
-        out = np.zeros_like(actions)
-        self.lib.clae_host_forces(actions, len(actions), out)
-        return out
+        return self._each(self.lib.clae_host_forces, actions)
 
     def exp(self, x) -> np.ndarray:
-        x = f32(x)
-        y = np.zeros_like(x)
-        self.lib.clae_host_exp(x, len(x), y)
-        return y
+        return self._each(self.lib.clae_host_exp, x)
