@@ -24,6 +24,8 @@ class Behavior(ABC):
     keyword ``generator`` gets the run's CPU ``torch.Generator`` (see :func:`reset_behavior`),
     which makes its draws reproducible and resumable.
 
+    ``demo_scenarios``: the scenarios ``clae demo`` draws (empty: ``scenario`` alone).
+
     ``metrics_streamable`` (default True) says every value of ``metrics`` is a mean over
     the record's rows (one per step and robot), so an evaluation may call ``metrics`` on
     blocks of steps and combine the blocks weighted by their row counts (exact for means);
@@ -32,6 +34,7 @@ class Behavior(ABC):
 
     name: str
     scenario: str = "o_random"
+    demo_scenarios: tuple[str, ...] = ()
     head_dim: int = 0
     probe_metrics: tuple[str, ...] = ()
     metrics_streamable: bool = True

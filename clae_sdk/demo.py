@@ -4,9 +4,11 @@ Evaluates both methods on the same deterministic episodes (the conventions of
 :mod:`clae_sdk.steering.evaluate`), then replays the first episode of each with a
 recorder and draws, into the output directory:
 
-* ``top_down.png`` (formation: ``top_down_<scenario>.png`` for ``square_to_square`` and
-  ``random_to_square``): both runs of that episode from above. Tracks are coloured by
-  ``|v - v*|`` (velocity), by formation group (formation) or by speed (stealth, with the
+* ``top_down.png`` (``top_down_<scenario>.png`` for each of a behavior's
+  ``demo_scenarios``, formation: ``square_to_square`` and ``random_to_square``): both runs
+  of that episode from above, the behavior's first metric in the titles. Tracks are
+  coloured by ``|v - v*|`` for a behavior with a reference velocity (velocity), else by
+  formation group in a world with groups (formation), else by speed (stealth, with the
   cameras' zones drawn);
 * ``velocity_traces.png`` (velocity): v_x, v_y, v_z of two robots over time, the
   reference ``v*`` against the base policy and the steered one;
@@ -31,14 +33,15 @@ from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
 from clae_sdk.behavior import Behavior, behavior_generator, reset_behavior  # noqa: E402
 from clae_sdk.eval import DEFAULT_SEED  # noqa: E402
+from clae_sdk.metrics import GENERAL_METRICS  # noqa: E402
 from clae_sdk.sim.core import Simulator  # noqa: E402
 from clae_sdk.steering.methods import SteeringMethod  # noqa: E402
 from clae_sdk.steering.scalars import save_figure  # noqa: E402
+from clae_sdk.steering.table import RESULT_FIELDS  # noqa: E402
 
 TRACE_ROBOTS = (0, 1)
 METHOD_COLORS = {"base": "tab:blue", "clae": "tab:red"}
-# the scenarios each behavior's demo runs (default: the behavior's own)
-DEMO_SCENARIOS = {"formation": ("square_to_square", "random_to_square")}
+GROUP_LABEL = "formation group"
 
 
 @torch.no_grad()
@@ -100,20 +103,21 @@ def plot_traces(records: dict[str, dict[str, Any]], path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def track_colours(behavior: str, records: dict[str, dict[str, Any]]
+def track_colours(records: dict[str, dict[str, Any]]
                   ) -> tuple[dict[str, np.ndarray], str | Colormap, str, tuple[float, float]]:
     """Per-method ``[T + 1, N]`` values to colour the tracks by, the colour map, its label
-    and limits: ``|v - v*|`` (velocity), the formation group, or the speed."""
-    if behavior == "velocity":
+    and limits: ``|v - v*|`` where the records have a reference, else the formation group
+    where the world has groups, else the speed."""
+    first = next(iter(records.values()))
+    if "ref" in first:
         values = {k: np.linalg.norm(r["vel"] - r["ref"], axis=-1) for k, r in records.items()}
         top = max(float(np.percentile(v, 99)) for v in values.values())
         return values, "magma_r", "|v - v*| (m/s)", (0.0, top)
-    first = next(iter(records.values()))
-    if behavior == "formation" and first["groups"] is not None:
+    if first["groups"] is not None:
         values = {k: np.broadcast_to(r["groups"], r["pos"].shape[:2]).astype(float)
                   for k, r in records.items()}
         count = int(first["groups"].max()) + 1
-        return values, ListedColormap(plt.cm.tab10.colors[:count]), "formation group", (
+        return values, ListedColormap(plt.cm.tab10.colors[:count]), GROUP_LABEL, (
             -0.5, count - 0.5)
     values = {k: np.linalg.norm(r["vel"], axis=-1) for k, r in records.items()}
     top = max(float(np.percentile(v, 99)) for v in values.values())
@@ -132,12 +136,12 @@ def draw_cameras(ax, record: dict[str, Any]) -> None:
         ax.plot([x], [y], marker="s", color="tab:orange")
 
 
-def plot_top_down(records: dict[str, dict[str, Any]], path: Path, behavior: str = "velocity",
+def plot_top_down(records: dict[str, dict[str, Any]], path: Path,
                   metric: tuple[str, dict[str, float]] | None = None) -> Path:
     """One panel per method: tracks (coloured as :func:`track_colours` says), obstacles,
     cameras, starts, goals; ``metric`` (name, value per method) goes in the titles."""
     fig, axes = plt.subplots(1, len(records), figsize=(6.5 * len(records), 6), squeeze=False)
-    values, cmap, label, limits = track_colours(behavior, records)
+    values, cmap, label, limits = track_colours(records)
     for ax, (name, record) in zip(axes[0], records.items(), strict=True):
         ax.add_patch(Rectangle((-5, -5), 10, 10, fill=False, color="0.3"))
         draw_cameras(ax, record)
@@ -155,14 +159,9 @@ def plot_top_down(records: dict[str, dict[str, Any]], path: Path, behavior: str 
         ax.set(xlim=(-5.2, 5.2), ylim=(-5.2, 5.2), aspect="equal", xlabel="x (m)",
                ylabel="y (m)", title=title)
         bar = fig.colorbar(lines, ax=ax, label=label, shrink=0.8)
-        if behavior == "formation":
+        if label == GROUP_LABEL:
             bar.set_ticks(range(int(limits[1] + 0.5)))
     return save_figure(fig, path)
-
-
-# the metric each behavior's pictures show in their titles
-TITLE_METRICS = {"velocity": "velocity_error", "formation": "formation_error",
-                 "stealth": "watchability"}
 
 
 def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int = DEFAULT_SEED,
@@ -171,14 +170,25 @@ def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int =
     scenario, draw the first episode; the metrics (``{method: ...}``, or
     ``{scenario: {method: ...}}`` for several scenarios)."""
     from clae_sdk.shipping import with_shipped
+    from clae_sdk.steering.method_specs import MethodSpec
+
+    return comparison_figures(behavior_name, with_shipped(MethodSpec("clae"), behavior_name),
+                              out, episodes, seed, progress, seconds)
+
+
+def comparison_figures(behavior_name: str, clae: Any, out: Path, episodes: int = 32,
+                       seed: int = DEFAULT_SEED, progress: bool = True,
+                       seconds: float = 15.0) -> dict[str, Any]:
+    """:func:`behavior_demo` for the CLAE method ``clae`` (a ``MethodSpec``: the shipped
+    policy's, or a run's): the figures and ``metrics.json`` into ``out``, the metrics."""
     from clae_sdk.steering.evaluate import resolve_behavior
     from clae_sdk.steering.method_specs import MethodSpec, build_method, evaluate_spec
 
     behavior = resolve_behavior(behavior_name)
-    specs = {"base": MethodSpec("base"), "clae": with_shipped(MethodSpec("clae"), behavior_name)}
+    specs = {"base": MethodSpec("base"), "clae": clae}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    scenarios = DEMO_SCENARIOS.get(behavior_name, (behavior.scenario,))
+    scenarios = behavior.demo_scenarios or (behavior.scenario,)
     all_results = {}
     for scenario in scenarios:
         results = {name: evaluate_spec(spec, behavior, episodes, seed, batch=episodes,
@@ -188,10 +198,12 @@ def behavior_demo(behavior_name: str, out: Path, episodes: int = 32, seed: int =
         records = {name: record_episode(build_method(spec, behavior)[0], behavior, scenario,
                                         seed, batch=episodes, episode_seconds=seconds)
                    for name, spec in specs.items()}
-        key = TITLE_METRICS.get(behavior_name)
-        metric = None if key is None else (key, {n: r[key] for n, r in results.items()})
+        names = [k for k, v in results["base"].items()  # the behavior's metrics, first one
+                 if k not in GENERAL_METRICS and k not in RESULT_FIELDS
+                 and isinstance(v, int | float)]
+        metric = (names[0], {n: r[names[0]] for n, r in results.items()}) if names else None
         stem = "top_down" if len(scenarios) == 1 else f"top_down_{scenario}"
-        plot_top_down(records, out / f"{stem}.png", behavior_name, metric)
+        plot_top_down(records, out / f"{stem}.png", metric)
         if "ref" in next(iter(records.values())):
             plot_traces(records, out / "velocity_traces.png")
         all_results[scenario] = results

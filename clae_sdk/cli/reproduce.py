@@ -21,11 +21,16 @@ def reproduce(
     quick: Annotated[bool, typer.Option(help=QUICK_HELP)] = False,
     resume: Annotated[bool, typer.Option(
         help="Continue: skip the stages whose outputs exist.")] = False,
+    docs: Annotated[Path | None, typer.Option(
+        help="Also copy the figures (OUT/figures) here as BEHAVIOR_NAME.png, e.g. "
+             "docs/images for the results page.")] = None,
 ) -> None:
     """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's table
     ((a) velocity, (b) formation, (c) stealth), sharing the data, SAE and probe; prints the
-    table and writes OUT/table_<letter>.md/.json. 'all' runs every behavior in turn, each
-    into OUT/BEHAVIOR (with --resume, the finished stages of each are not redone)."""
+    table and writes OUT/table_<letter>.md/.json and the figures (OUT/figures: base vs
+    CLAE from above, the velocity traces, the learning curves). 'all' runs every behavior in
+    turn, each into OUT/BEHAVIOR (with --resume, the finished stages of each are not
+    redone)."""
     from clae_sdk.cli.eval import print_table
     from clae_sdk.runfile.reproduce import manifest_title, shipped_behaviors
     from clae_sdk.runfile.reproduce import reproduce as run_all
@@ -38,7 +43,7 @@ def reproduce(
     else:
         jobs = [(behavior, out or Path("runs") / "reproduce" / f"{behavior}{suffix}")]
     for name, where in jobs:
-        results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo)
+        results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo, docs=docs)
         print_table(results, where / table_stem(name), manifest_title(name))
 
 

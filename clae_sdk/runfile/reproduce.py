@@ -61,11 +61,21 @@ def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
 
 
 def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = False,
-              progress: bool = True, echo: Echo = print) -> list[Path]:
-    """Run every shipped run of ``behavior``; the result files of all their methods."""
+              progress: bool = True, echo: Echo = print, docs: Path | None = None
+              ) -> list[Path]:
+    """Run every shipped run of ``behavior``, then draw its figures into ``out/figures``
+    (copied into ``docs`` as ``<behavior>_<name>.png`` if given); the result files of all
+    their methods."""
+    from clae_sdk.runfile.figures import copy_figures, reproduce_figures
+
     configs = load_runs(behavior, Path(out), quick)
     results = []
     for cfg in configs:
         run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
         results += [RunPaths(Path(cfg.run.out)).eval(m) for m in cfg.eval.methods]
+    figures = reproduce_figures(behavior, configs, Path(out), progress=progress)
+    echo(f"figures: {', '.join(str(f) for f in figures) or 'none'}")
+    if docs is not None and figures:
+        copied = copy_figures(figures, behavior, docs)
+        echo(f"copied into {docs}: {', '.join(p.name for p in copied)}")
     return results

@@ -40,7 +40,8 @@ def quick(tmp_path_factory):
     buffer = io.StringIO()
     with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(buffer):
         patch.setenv("COLUMNS", "200")  # rich: room for the full method names
-        assert main(["reproduce", "velocity", "--quick", "--out", str(out)]) == 0
+        assert main(["reproduce", "velocity", "--quick", "--out", str(out),
+                     "--docs", str(out.parent / "docs")]) == 0
     return out, buffer.getvalue()
 
 
@@ -58,6 +59,17 @@ def test_reproduce_quick_runs_everything_and_prints_table_a(quick):
                              "output": str(out / "clae" / "sae")}
     fixed = json.loads((out / "fixed_scalar" / "eval" / "fixed-scalar.json").read_text())
     assert fixed["config"]["sweep"]["episodes"] == 1  # alpha swept on the quick budget
+
+
+def test_reproduce_draws_the_figures_and_copies_them_into_docs(quick):
+    """OUT/figures: the learning curves of the two trained runs, base vs the run's own CLAE
+    policy from above and the velocity traces; --docs gets them as velocity_<name>.png."""
+    out, text = quick
+    names = {"learning_curves.png", "top_down.png", "velocity_traces.png"}
+    assert {p.name for p in (out / "figures").glob("*.png")} == names
+    assert all((out / "figures" / n).stat().st_size > 10_000 for n in names)
+    assert {p.name for p in (out.parent / "docs").iterdir()} == {f"velocity_{n}" for n in names}
+    assert "copied into" in text
 
 
 def test_shipping_a_reproduce_output_feeds_eval_and_the_demo(quick, tmp_path, monkeypatch):
@@ -111,3 +123,7 @@ def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys
                       .read_text())
     assert head["head"] == "gaussian"
     assert not (root / "ablations" / "clae" / "steer").exists()  # the formation run's policy
+    assert {p.name for p in (root / "formation" / "figures").glob("*.png")} == {
+        "learning_curves.png", "top_down_square_to_square.png", "top_down_random_to_square.png"}
+    assert [p.name for p in (root / "ablations" / "figures").glob("*.png")] == [
+        "learning_curves.png"]  # the heads' curves; the pictures are formation's

@@ -48,6 +48,7 @@ LANDED_HEIGHT = 0.05
 STOP_FLAGS = 0x0001 | 0x0040         # CLAE_FLAG_STATE_INVALID | CLAE_FLAG_BASE_NONFINITE
 MODES = {"off": 0, "flying": 1, "landing": 2, "landed": 3}   # log claeCtl.mode
 RECORD_TICKS = 60_000                # ten minutes of ticks are kept
+MIN_PAUSE = 0.002                    # s the stepping thread pauses after every tick
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
@@ -364,6 +365,10 @@ class SimWorld:
     def _apply_kinematics(self, drones, t: float) -> None:
         """Overwrite the simulator state of ``drones`` with their kinematic poses; refresh
         every drone's estimate."""
+        drones = list(drones)
+        if not drones:
+            self._refresh_estimates()
+            return
         s = self.sim.state
         values = {name: getattr(s, name).clone() for name in ("pos", "vel", "rot", "omega",
                                                               "motor")}
@@ -402,11 +407,13 @@ class SimWorld:
             self.step()
             deadline += period
             wait = deadline - time.monotonic()
-            if wait > 0:
-                self._halt.wait(wait)
-            elif wait < -10 * period:  # far behind: drop the debt rather than race
+            if wait < -10 * period:  # far behind: drop the debt rather than race
                 self.overruns += 1
                 deadline = time.monotonic()
+            # even when behind, pause: the servers' thread needs the interpreter to send the
+            # drones' log data (a world that never pauses starves it, and the ground station
+            # then sees every link as lost)
+            self._halt.wait(max(wait, MIN_PAUSE))
 
     def close(self) -> None:
         """Stop the stepping thread (again: nothing)."""

@@ -49,6 +49,7 @@ class FormationBehavior(Behavior):
 
     name = "formation"
     scenario = "square_to_square"
+    demo_scenarios = ("square_to_square", "random_to_square")
     head_dim = 3 + 3 + 3 + TEAMMATES * TEAMMATE_FEATURES + 1
     probe_metrics = ("square_error", "teammate_spacing")
 
