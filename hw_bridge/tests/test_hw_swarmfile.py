@@ -191,3 +191,20 @@ def test_weights_hash_and_edit_layout() -> None:
     assert wide.edit_layout(16) == (list(range(6)), list(range(10, 16)))
     mult = BundleInfo(REPO, "00" * 32, 0, "velocity", "multiplicative", tuple(range(8)))
     assert mult.edit_layout(16) == (list(range(8)), [])
+
+
+def test_heartbeat_is_the_apps() -> None:
+    """The bridge's heartbeat byte is the app's CLAE_APP_HEARTBEAT, the app's channel
+    reader hands it to the link watchdog, and the watchdog's param and log are served."""
+    import re
+
+    from clae_hw.appsource import load_tocs
+    from clae_hw.bridge.heartbeat import HEARTBEAT
+
+    src = Path(__file__).resolve().parents[2] / "firmware" / "app" / "src"
+    define = re.search(r"#define CLAE_APP_HEARTBEAT (\d+)", (src / "clae_app.h").read_text())
+    assert define is not None and int(define.group(1)) == HEARTBEAT
+    assert "p[0] == CLAE_APP_HEARTBEAT" in (src / "clae_app_obstacles.c").read_text()
+    tocs = load_tocs()
+    assert tocs.params.defaults()["clae.linkTmo"] == 1000
+    assert "claeCtl.linkLost" in tocs.logs

@@ -47,15 +47,15 @@ def core_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture
 def world(core_cache: Path, tmp_path: Path):
-    """A started world of 8 drones served on free ports, and its swarm file."""
+    """A started world of 8 drones served on free ports, its servers and its swarm file."""
     tocs = with_weights_hash(load_tocs(), load_bundle_info(FORMATION).weights_hash)
     sim = SimWorld(FORMATION, SCENARIO, SEED, 8, tocs.params.defaults(), core_cache=core_cache)
     swarm = SoftSwarm(8, free_ports(8, BRIDGE_PORTS), make_model=lambda i, _: sim.drones[i],
-                      tocs=tocs)
+                      tocs=tocs, seed=7)
     path = tmp_path / "swarm.toml"
     path.write_text(swarm_file_text(sim, swarm.uris, "formation"))
     sim.start()
-    yield sim, path
+    yield sim, swarm, path
     sim.close()
     swarm.close()
 
@@ -69,22 +69,31 @@ def _fly(swarm_file: Path, seconds: float, tmp: Path, *extra: str) -> subprocess
 
 def test_steered_formation_episode_matches_the_sdk_simulation(world, tmp_path: Path) -> None:
     """``clae hw fly`` (deploy, take-off, to the starts, 15 s of CLAE, landing) against the
-    world; the flown positions over the steered window stay within 5 cm of the SDK's torch
-    simulation of the same episode; state telemetry of all 8 drones reaches zenoh."""
-    sim, swarm_file = world
+    world, with 20 % of the packets lost both ways from the take-off on (cflib cannot
+    download TOCs under loss): every link is kept and the episode completes; the flown
+    positions over the steered window stay within 5 cm of the SDK's torch simulation of
+    the same episode (each drone from the tick its clae.enable arrived); state telemetry
+    of all 8 drones reaches zenoh."""
+    sim, swarm, swarm_file = world
     session = loopback_options(listen=["tcp/127.0.0.1:0"]).open()
     subscriber = TelemetrySubscriber(session, "hwworld")
     try:
         endpoint = listening_endpoints(session)[0]
         bridge = _fly(swarm_file, 15.0, tmp_path, "--telemetry", "--run", "hwworld",
                       "--connect", endpoint, "--no-scouting")
+        took_off = wait_until(lambda: all(any(isinstance(c, Takeoff) for c in d.commands)
+                                          for d in sim.drones), 90.0)
+        for server in swarm:
+            server.faults.set_loss(0.2)
         output, _ = bridge.communicate(timeout=120)
         messages = list(subscriber.messages(timeout=1.0))
     finally:
         subscriber.close()
         session.close()
-    assert bridge.returncode == 0, output
+    assert took_off and bridge.returncode == 0, output
     assert "completed: 15.0 s flown, 8/8 reported down" in output, output
+    dropped = sum(server.faults.dropped_in + server.faults.dropped_out for server in swarm)
+    assert dropped > 1000  # the loss was there
     sim.close()  # the world's thread would share the CPU with the comparison
     result = compare(sim.record(), FORMATION, SCENARIO, SEED)
     start, end = result.window
@@ -92,19 +101,21 @@ def test_steered_formation_episode_matches_the_sdk_simulation(world, tmp_path: P
     moved = np.linalg.norm(result.flown[-1] - result.flown[0], axis=-1)
     print(f"\nsteered window {end - start} ticks, start skew {skew} ticks, drones moved "
           f"{moved.min():.2f}-{moved.max():.2f} m; max deviation from the SDK "
-          f"{result.deviation.max():.3g} m (final {result.deviation[-1].max():.3g} m)")
+          f"{result.deviation.max():.3g} m (final {result.deviation[-1].max():.3g} m); "
+          f"{dropped} packets dropped")
     assert end - start >= 1000 and (result.starts >= 0).all()  # every drone steered, >= 10 s
     assert moved.min() > 0.3
     assert result.deviation.max() < TOLERANCE_M
     states = [m for m in messages if m.kind == "state"]
     assert {m.robot for m in states} == set(range(8))
     assert len(states) >= 8 * 100
+    assert "excluded" not in output
 
 
 def test_killed_bridge_leaves_every_drone_landing_on_its_own(world, tmp_path: Path) -> None:
     """SIGKILL the bridge while CLAE flies all 8 drones: each starts landing by itself
     (reason: the ground link) within clae.linkTmo + 0.2 s of world time, and all are down."""
-    sim, swarm_file = world
+    sim, _, swarm_file = world
     for drone in sim.drones:  # the firmware param, as an operator may set it: land faster
         drone.set_param("clae.landVz", 1.0)
     bridge = _fly(swarm_file, 60.0, tmp_path)
