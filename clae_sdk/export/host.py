@@ -130,20 +130,22 @@ class HostCore:
         self.lib.clae_host_steer(obs, len(obs), out)
         return out
 
-    def set_obstacles(self, xy, count: int, radius: float, raw: bool = False) -> int:
-        xy = f32(np.zeros((1, 2)) if len(xy) == 0 else xy).reshape(-1)
+    def _set_list(self, kind: str, rows, width: int, count: int, radius: float,
+                  raw: bool) -> int:
+        """``clae_host_set_<kind>`` (checked; its flags) or ``..._raw`` (stored as given)."""
+        rows = f32(np.zeros((1, width)) if len(rows) == 0 else rows).reshape(-1)
         if raw:
-            self.lib.clae_host_set_obstacles_raw(xy, count, radius)
+            getattr(self.lib, f"clae_host_set_{kind}_raw")(rows, count, radius)
             return 0
-        return int(self.lib.clae_host_set_obstacles(xy, count, radius))
+        return int(getattr(self.lib, f"clae_host_set_{kind}")(rows, count, radius))
+
+    def set_obstacles(self, xy, count: int, radius: float, raw: bool = False) -> int:
+        """The obstacles every robot sees, rows ``(x, y)``; returns the flags."""
+        return self._set_list("obstacles", xy, 2, count, radius, raw)
 
     def set_cameras(self, rows, count: int, radius: float, raw: bool = False) -> int:
         """The cameras every robot sees, rows ``(x, y, fx, fy)``; returns the flags."""
-        rows = f32(np.zeros((1, 4)) if len(rows) == 0 else rows).reshape(-1)
-        if raw:
-            self.lib.clae_host_set_cameras_raw(rows, count, radius)
-            return 0
-        return int(self.lib.clae_host_set_cameras(rows, count, radius))
+        return self._set_list("cameras", rows, 4, count, radius, raw)
 
     def swarm_reset(self, n: int, timeout_ms: int = 0) -> None:
         """n robots with empty tables, identity params, group 0 and s* = 0.5 m."""
