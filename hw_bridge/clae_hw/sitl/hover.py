@@ -107,6 +107,11 @@ class HoverModel:
         u = 1.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
         return tuple(a + u * (b - a) for a, b in zip(p0, p1, strict=True)), y0 + u * (y1 - y0)
 
+    def _velocity(self, t: float) -> tuple[float, ...]:
+        t0, p0, _, t1, p1, _ = self._seg
+        moving = t0 <= t < t1
+        return tuple((b - a) / (t1 - t0) if moving else 0.0 for a, b in zip(p0, p1, strict=True))
+
     def state(self) -> dict[str, float]:
         """``x y z vx vy vz roll pitch yaw`` now (m, m/s, degrees)."""
         ms = self.clock_ms()
@@ -115,10 +120,7 @@ class HoverModel:
                 return self._cache[1]
             t = ms / 1000.0
             pos, yaw = self._position(t)
-            t0, p0, _, t1, p1, _ = self._seg
-            moving = t0 <= t < t1
-            vel = tuple((b - a) / (t1 - t0) if moving else 0.0 for a, b in zip(p0, p1,
-                                                                               strict=True))
+            vel = self._velocity(t)
             state = {"x": pos[0], "y": pos[1], "z": pos[2], "vx": vel[0], "vy": vel[1],
                      "vz": vel[2], "roll": 0.0, "pitch": 0.0, "yaw": yaw}
             self._cache = (ms, state)

@@ -193,10 +193,7 @@ class CoreDrone(ClaeAppModel):
                 return (x, y, 0.0), yaw, (0.0, 0.0, 0.0)
             return (x, y, z), yaw, (0.0, 0.0, -speed)
         pos, yaw_deg = self._position(t)
-        t0, p0, _, t1, p1, _ = self._seg
-        moving = t0 <= t < t1
-        vel = tuple((b - a) / (t1 - t0) if moving else 0.0 for a, b in zip(p0, p1, strict=True))
-        return pos, math.radians(yaw_deg), vel
+        return pos, math.radians(yaw_deg), self._velocity(t)
 
     def targets(self) -> tuple[list[float], list[float]]:
         """Goal and v* from the params."""
