@@ -61,8 +61,11 @@ def world(core_cache: Path, tmp_path: Path):
 
 
 def _fly(swarm_file: Path, seconds: float, tmp: Path, *extra: str) -> subprocess.Popen:
+    """``clae hw fly`` in a process of its own; a 1 s landing (the bridge waits 2 s more for
+    it, which leaves room for a world slowed down by a busy machine)."""
     return subprocess.Popen([str(CLAE), "hw", "fly", "--swarm", str(swarm_file), "--deploy",
-                             "--seconds", str(seconds), "--cache", str(tmp / "toc"), *extra],
+                             "--seconds", str(seconds), "--cache", str(tmp / "toc"),
+                             "--land-seconds", "1", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
 

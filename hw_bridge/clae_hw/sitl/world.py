@@ -48,7 +48,7 @@ LANDED_HEIGHT = 0.05
 STOP_FLAGS = 0x0001 | 0x0040         # CLAE_FLAG_STATE_INVALID | CLAE_FLAG_BASE_NONFINITE
 MODES = {"off": 0, "flying": 1, "landing": 2, "landed": 3}   # log claeCtl.mode
 RECORD_TICKS = 60_000                # ten minutes of ticks are kept
-MIN_PAUSE = 0.002                    # s the stepping thread pauses after every tick
+MIN_PAUSE = 0.001                    # s the stepping thread pauses after every tick
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
