@@ -285,6 +285,9 @@ def fly_cmd(
     land_seconds: Annotated[float | None, typer.Option(help="Landing time (s).")] = None,
     on_link_loss: Annotated[str, typer.Option(
         help="When one drone's link is lost: hold (the others fly on) or land (all).")] = "hold",
+    link_timeout: Annotated[float, typer.Option(
+        min=0.05, help="Seconds without fresh data (or with a stopped drone clock) that "
+                       "count as a lost link.")] = 0.5,
     do_deploy: Annotated[bool, typer.Option(
         "--deploy/--no-deploy", help="Deploy first (default: only verify that the drones "
                                      "are deployed as the swarm file says).")] = False,
@@ -305,7 +308,8 @@ def fly_cmd(
     from clae_hw.bridge.safety import SafetyPolicy
     from clae_hw.bridge.telemetry import TelemetryBridge
 
-    policy = SafetyPolicy(on_link_loss=on_link_loss)
+    policy = SafetyPolicy(max_age=link_timeout, stale_after=link_timeout,
+                          on_link_loss=on_link_loss)
     spec = _spec(uris, swarm, bundle, behavior, goal)
     overrides = {k: v for k, v in (("height", height), ("takeoff_seconds", takeoff_seconds),
                                    ("land_seconds", land_seconds)) if v is not None}
