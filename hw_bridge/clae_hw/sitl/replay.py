@@ -6,13 +6,16 @@ that the core stopped flying one (the landing). Inside it, a drone whose steerin
 begun yet is held where the world held it (its recorded state, set after every step as
 the world sets its kinematic drones); each drone's steering starts at its own tick, with
 its own ``action_repeat`` phase, as the C core's does (one ``ClosedLoopMethod`` per start
-tick). ``compare(record, bundle, scenario, seed)`` returns both trajectories.
+tick, each built as ``clae eval`` builds the bundle's ``clae`` method). ``compare(record,
+bundle, scenario, seed)`` returns both trajectories.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -52,21 +55,19 @@ def steered_window(record: WorldRecord) -> tuple[int, int]:
 def compare(record: WorldRecord, bundle: Path, scenario: str, seed: int) -> Comparison:
     """The world's steered window next to the SDK's simulation of it."""
     from clae_sdk.behavior import behavior_generator, reset_behavior
-    from clae_sdk.edits import EditTarget
-    from clae_sdk.export.bundle import load_bundle
-    from clae_sdk.intervention import InterventionPoint
+    from clae_sdk.export.bundle import STEER_CONFIG
     from clae_sdk.plugins import get
     from clae_sdk.sim.core import Simulator
-    from clae_sdk.steering.methods import ClosedLoopMethod
+    from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
 
-    loaded = load_bundle(bundle)
-    if loaded.steer is None:
-        raise ValueError(f"bundle {bundle}: no steering policy to simulate")
-    steer = loaded.steer
+    config = Path(bundle) / STEER_CONFIG
+    if not config.is_file():
+        raise ValueError(f"bundle {bundle}: no steering policy to simulate ({config})")
+    behavior = get("behaviors", json.loads(config.read_text())["behavior"])
+    spec = spec_from_run(MethodSpec("clae"), config.parent, behavior.name)  # as clae eval
     start, end = steered_window(record)
     n = record.pos.shape[1]
     sim = Simulator(1, n, scenario, noise=False, seed=seed)
-    behavior = get("behaviors", steer.behavior)
     context = reset_behavior(behavior, sim.state, sim.world, behavior_generator(seed))
     begins = np.full(n, -1)
     for i in range(n):
@@ -83,16 +84,12 @@ def compare(record: WorldRecord, bundle: Path, scenario: str, seed: int) -> Comp
 
     set_rows(start, np.arange(n))
     sim.observe()
-    methods: dict[int, ClosedLoopMethod] = {}
-    point = InterventionPoint("fused")
+    methods: dict[int, Any] = {}
     positions = []
     for t in range(start, end):
         positions.append(sim.state.pos[0].numpy().copy())
         if t in begins:  # the drones whose steering starts now: a method of their own
-            method = ClosedLoopMethod("clae", steer.actor, loaded.policy, point,
-                                      get("edit_forms", steer.edit),
-                                      EditTarget(loaded.sae, steer.latents, steer.splice),
-                                      behavior, action_repeat=steer.action_repeat)
+            method, _ = build_method(spec, behavior)
             method.start(sim, behavior, context)
             methods[t] = method
         actions = torch.zeros(1, n, 4)

@@ -42,6 +42,7 @@ import torch
 from clae_hw.bridge.heartbeat import HEARTBEAT
 from clae_hw.commands import Command
 from clae_hw.sitl.clae_app import ClaeAppModel
+from clae_sdk.sim.rotation import yaw_matrix
 
 TICK_MS = 10
 LANDED_HEIGHT = 0.05
@@ -49,12 +50,6 @@ STOP_FLAGS = 0x0001 | 0x0040         # CLAE_FLAG_STATE_INVALID | CLAE_FLAG_BASE_
 MODES = {"off": 0, "flying": 1, "landing": 2, "landed": 3}   # log claeCtl.mode
 RECORD_TICKS = 60_000                # ten minutes of ticks are kept
 MIN_PAUSE = 0.001                    # s the stepping thread pauses after every tick
-
-
-def yaw_rotation(yaw: float) -> np.ndarray:
-    """[3, 3] body-to-world rotation of a level drone heading ``yaw`` (rad)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], np.float32)
 
 
 @dataclass
@@ -373,7 +368,7 @@ class SimWorld:
             pos, yaw, vel = self.drones[i].kinematic_pose(t)
             values["pos"][0, i] = torch.tensor(pos)
             values["vel"][0, i] = torch.tensor(vel)
-            values["rot"][0, i] = torch.from_numpy(yaw_rotation(yaw))
+            values["rot"][0, i] = yaw_matrix(torch.tensor(yaw))
             values["omega"][0, i] = 0.0
             values["motor"][0, i] = self.hover_motor
         self.sim.set_state(**values)
