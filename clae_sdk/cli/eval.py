@@ -57,8 +57,8 @@ def evaluate(
     behavior: Annotated[str | None, _option(
         "Evaluate a steering method on this registered behavior.")] = None,
     method: Annotated[str | None, _option(
-        "base, sae, clae, fixed-scalar, linear-probe or multiplicative (needs --behavior); "
-        "artifacts not given are the behavior's shipped ones.")] = None,
+        "base, sae, clae, fixed-scalar, linear-probe, multiplicative, fine-tune or scratch "
+        "(needs --behavior); artifacts not given are the behavior's shipped ones.")] = None,
     sae: Annotated[Path | None, _option("SAE directory (clae, multiplicative, fixed-scalar).")
                    ] = None,
     latents: Annotated[str | None, _option(
@@ -68,7 +68,8 @@ def evaluate(
     actor: Annotated[Path | None, _option("Steering policy directory (clae, multiplicative).")
                      ] = None,
     steer_run: Annotated[Path | None, _option(
-        "A 'clae steer train' output dir: actor, SAE, latents, edit, policy, splice.",
+        "A training run's steer dir: actor, SAE, latents, edit, policy, splice (or the "
+        "policy a fine-tune / scratch run trained).",
         "--steer-run")] = None,
     splice: Annotated[str, _option(
         "reconstruction or error_preserving (clae, multiplicative with --actor).")

@@ -32,16 +32,17 @@ def run_path(cfg: RunConfig, path: str) -> Path:
     return Path(os.path.normpath(Path(cfg.run.out) / path))
 
 
-def closed_loop_methods(cfg: RunConfig) -> list[str]:
-    """The evaluated methods that need a trained steering policy."""
-    from clae_sdk.steering.method_specs import CLOSED_LOOP_EDITS
+def trained_methods(cfg: RunConfig) -> list[str]:
+    """The evaluated methods that need a trained policy: a steering policy (``clae``,
+    ``multiplicative``) or a trained navigation policy (``fine-tune``, ``scratch``)."""
+    from clae_sdk.steering.method_specs import TRAINED_METHODS
 
-    return [m for m in cfg.eval.methods if m in CLOSED_LOOP_EDITS]
+    return [m for m in cfg.eval.methods if m in TRAINED_METHODS]
 
 
 def trains_steering(cfg: RunConfig) -> bool:
-    """Whether the run trains a steering policy (a closed-loop method and no steer path)."""
-    return bool(closed_loop_methods(cfg)) and cfg.steer.path is None
+    """Whether the run trains (a trained method and no steer path)."""
+    return bool(trained_methods(cfg)) and cfg.steer.path is None
 
 
 def _check_names(cfg: RunConfig) -> None:
@@ -72,24 +73,40 @@ def _check_names(cfg: RunConfig) -> None:
 
 def _check_methods(cfg: RunConfig) -> None:
     from clae_sdk.linear_probe import ProbeTarget
-    from clae_sdk.steering.method_specs import CLOSED_LOOP_EDITS, METHODS
+    from clae_sdk.steering.method_specs import METHODS
 
     for method in cfg.eval.methods:
         _choice(cfg, "eval.methods", method, list(METHODS), "method")
     if len(set(cfg.eval.methods)) != len(cfg.eval.methods):
         raise _fail(cfg, "eval.methods", f"a method is listed twice: {cfg.eval.methods}")
-    closed = closed_loop_methods(cfg)
-    if len(closed) > 1:
-        raise _fail(cfg, "eval.methods", f"{' and '.join(closed)} need different steering "
+    trained = trained_methods(cfg)
+    if len(trained) > 1:
+        raise _fail(cfg, "eval.methods", f"{' and '.join(trained)} need different trained "
                     "policies; a run trains one: put them in separate run files")
-    if closed and cfg.steer.path is None and cfg.steer.edit != CLOSED_LOOP_EDITS[closed[0]]:
-        want = CLOSED_LOOP_EDITS[closed[0]]
-        raise _fail(cfg, "steer.edit", f"{cfg.steer.edit!r} is trained, but eval method "
-                    f"{closed[0]!r} evaluates the {want!r} edit form; accepted: {want}")
+    if trains_steering(cfg):
+        _check_training(cfg, trained[0])
     try:
         ProbeTarget.parse(cfg.eval.probe_target, "eval.probe_target")
     except ClaeError as exc:
         raise _fail(cfg, "eval.probe_target", str(exc)) from None
+
+
+def _check_training(cfg: RunConfig, method: str) -> None:
+    """The ``[steer]`` settings ``method`` can be trained with."""
+    from clae_sdk.steering.method_specs import CLOSED_LOOP_EDITS
+
+    if method in CLOSED_LOOP_EDITS:
+        want = CLOSED_LOOP_EDITS[method]
+        if cfg.steer.edit != want:
+            raise _fail(cfg, "steer.edit", f"{cfg.steer.edit!r} is trained, but eval method "
+                        f"{method!r} evaluates the {want!r} edit form; accepted: {want}")
+        return
+    if cfg.steer.head != "gaussian":
+        raise _fail(cfg, "steer.head", f"{cfg.steer.head!r}, but {method} trains a Gaussian "
+                    "around the policy's thrusts; accepted: gaussian")
+    if cfg.steer.action_repeat != 1:
+        raise _fail(cfg, "steer.action_repeat", f"{cfg.steer.action_repeat}, but {method} "
+                    "trains a policy that acts at every simulator step; accepted: 1")
 
 
 def _check_ppo(cfg: RunConfig) -> None:

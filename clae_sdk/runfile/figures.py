@@ -1,10 +1,12 @@
 """The figures of a ``clae reproduce`` output, into ``OUT/figures``: the base policy
 against the output's own CLAE policy (top-down pictures of the behavior's demo scenarios,
 the velocity traces: :func:`clae_sdk.demo.comparison_figures`), and the learning curves
-of every run that trained a steering policy (episodic return against simulator steps per
-robot: PPO's agent-steps times the run's ``action_repeat``, so runs that act at different
-rates share the axis). ``copy_figures`` puts them into a docs folder as
-``<behavior>_<name>.png``."""
+of the runs that trained (episodic return against simulator steps per robot: PPO's
+agent-steps times the run's ``action_repeat``, so runs that act at different rates, such
+as a steering policy at 10 Hz and a fine-tuned policy at 100 Hz, share the axis): one
+``learning_curves.png`` of every such run, or, where the manifest groups them
+(``[curves]``), one ``learning_curves_<group>.png`` per group. ``copy_figures`` puts them
+into a docs folder as ``<behavior>_<name>.png``."""
 
 from __future__ import annotations
 
@@ -15,26 +17,28 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from clae_sdk.runfile.config import RunConfig
+from clae_sdk.steering.build import STEER_CONFIG
 
 FIGURES = "figures"
-LEARNING_CURVES = "learning_curves.png"
+LEARNING_CURVES = "learning_curves"
 
 
-def learning_curves(runs: dict[str, Path], path: Path) -> Path:
+def learning_curves(runs: dict[str, Path], path: Path, title: str = "learning curves"
+                    ) -> Path:
     """One line per run (label -> its steer directory, with ``scalars.csv``)."""
     from clae_sdk.steering.scalars import panel_grid, read_scalars, save_figure
 
     fig, (ax,) = panel_grid(1)
     fig.set_size_inches(7, 4)
     for label, steer in runs.items():
-        record = json.loads((steer / "steer_config.json").read_text())
+        record = json.loads((steer / STEER_CONFIG).read_text())
         repeat = int(record.get("action_repeat", 1))
         rows = [r for r in read_scalars(steer / "scalars.csv")
                 if math.isfinite(r["episodic_return"])]
         ax.plot([r["global_step"] * repeat for r in rows], [r["episodic_return"] for r in rows],
                 label=label)
     ax.set(xlabel="simulator steps (per robot, summed over robots)",
-           ylabel="episodic return", title="learning curves")
+           ylabel="episodic return", title=title)
     ax.legend(fontsize=8)
     return save_figure(fig, path)
 
@@ -44,10 +48,12 @@ def _label(cfg: RunConfig) -> str:
 
 
 def reproduce_figures(behavior: str, configs: Sequence[RunConfig], out: Path,
-                      episodes: int = 32, progress: bool = True) -> list[Path]:
+                      episodes: int = 32, progress: bool = True,
+                      curves: dict[str, list[str]] | None = None) -> list[Path]:
     """The figures of the runs ``configs`` of ``behavior`` (their outputs under ``out``);
-    the pictures need a run named ``clae`` that steers ``behavior`` (not the ablations,
-    which reuse formation's): at most ``episodes`` of its evaluation's length."""
+    ``curves`` groups runs (by name) into learning-curve figures of their own. The pictures
+    need a run named ``clae`` that steers ``behavior`` (not the ablations, which reuse
+    formation's): at most ``episodes`` of its evaluation's length."""
     from clae_sdk.demo import comparison_figures
     from clae_sdk.runfile.context import RunContext
     from clae_sdk.steering.method_specs import MethodSpec, spec_from_run
@@ -55,15 +61,24 @@ def reproduce_figures(behavior: str, configs: Sequence[RunConfig], out: Path,
     figures = Path(out) / FIGURES
     figures.mkdir(parents=True, exist_ok=True)
     steer = {_label(cfg): RunContext(cfg).steer_dir for cfg in configs}
-    trained = {label: d for label, d in steer.items() if (d / "scalars.csv").is_file()}
-    made = [learning_curves(trained, figures / LEARNING_CURVES)] if trained else []
+    trained = {cfg.run.name: (_label(cfg), steer[_label(cfg)]) for cfg in configs
+               if (steer[_label(cfg)] / "scalars.csv").is_file()}
+    groups = {f"{LEARNING_CURVES}_{g}": names for g, names in curves.items()} if curves else {
+        LEARNING_CURVES: list(trained)}
+    made = []
+    for name, names in groups.items():
+        runs = dict(trained[n] for n in names if n in trained)
+        if runs:
+            made.append(learning_curves(runs, figures / f"{name}.png",
+                                        f"learning curves: {', '.join(runs)}"))
     clae = [cfg for cfg in configs if cfg.run.name == "clae" and cfg.steer.behavior == behavior]
     if clae and (steer[_label(clae[0])] / "actor").is_dir():
         cfg = clae[0]
         spec = spec_from_run(MethodSpec("clae"), steer[_label(cfg)], behavior)
         comparison_figures(behavior, spec, figures, min(episodes, cfg.eval.episodes),
                            progress=progress, seconds=cfg.eval.episode_seconds)
-        made += sorted(p for p in figures.glob("*.png") if p.name != LEARNING_CURVES)
+        made += sorted(p for p in figures.glob("*.png")
+                       if not p.name.startswith(LEARNING_CURVES))
     return made
 
 

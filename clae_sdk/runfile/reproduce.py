@@ -4,7 +4,8 @@
 ``reproduce.toml``, whose ``runs`` lists them in order (file stems). Each runs into
 ``OUT/<stem>``; the first one makes the activations, SAE and probe, and the later ones
 name them with ``path = "../<first>/..."``. Every file is checked before the first
-stage starts.
+stage starts. An optional ``[curves]`` table groups runs for the learning-curve figures
+(``group = ["run", ...]``, see :mod:`clae_sdk.runfile.figures`).
 """
 
 from __future__ import annotations
@@ -54,6 +55,23 @@ def shipped_runs(behavior: str) -> list[Path]:
     return paths
 
 
+def manifest_curves(behavior: str) -> dict[str, list[str]] | None:
+    """The manifest's learning-curve groups (``[curves]``), each naming runs it lists."""
+    manifest = RUNS_DIR / behavior / MANIFEST
+    data = read_toml(manifest)
+    curves, runs = data.get("curves"), data.get("runs") or []
+    if curves is None:
+        return None
+    if not isinstance(curves, dict):
+        raise RunFileError(str(manifest), "curves", "expected a table of run-name lists")
+    for group, names in curves.items():
+        bad = names if not isinstance(names, list) else [n for n in names if n not in runs]
+        if bad or not names:
+            raise RunFileError(str(manifest), f"curves.{group}", f"expected a list of the "
+                               f"runs {runs}; got {names!r}")
+    return curves
+
+
 def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
     """Every shipped run of ``behavior``, checked, each into ``out/<stem>``."""
     return [load_run_config(path, out=out / path.stem, quick=quick)
@@ -73,7 +91,8 @@ def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = Fals
     for cfg in configs:
         run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
         results += [RunPaths(Path(cfg.run.out)).eval(m) for m in cfg.eval.methods]
-    figures = reproduce_figures(behavior, configs, Path(out), progress=progress)
+    figures = reproduce_figures(behavior, configs, Path(out), progress=progress,
+                                curves=manifest_curves(behavior))
     echo(f"figures: {', '.join(str(f) for f in figures) or 'none'}")
     if docs is not None and figures:
         copied = copy_figures(figures, behavior, docs)

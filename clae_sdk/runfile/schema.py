@@ -95,7 +95,9 @@ HELP = {
               "w_stab": "weight of r_stab = -1[C > 0]",
               "lambda_crash": "penalty per new collision"},
     "eval": {"methods": "methods to evaluate: base, sae (the SAE spliced in, no edit), "
-                        "fixed-scalar, linear-probe, multiplicative, clae",
+                        "fixed-scalar, linear-probe, multiplicative, clae, fine-tune and "
+                        "scratch (the base policy trained on the reward, from its weights "
+                        "or from a fresh start)",
              "episodes": "deterministic evaluation episodes",
              "seed": "evaluation seed (sweeps use seed + 1)",
              "batch": "episodes simulated at once",

@@ -3,7 +3,9 @@
 ``collect`` (:func:`~clae_sdk.collect.collect_activations`), ``sae``
 (:func:`~clae_sdk.sae.fit.fit_sae`), ``probe`` (:func:`~clae_sdk.probe.probe_dataset`),
 ``steer`` (:func:`~clae_sdk.steering.build.build_steering_env` +
-:func:`~clae_sdk.steering.ppo.train_ppo`, only when a closed-loop method is evaluated) and
+:func:`~clae_sdk.steering.ppo.train_ppo`, only when a closed-loop method is evaluated; for
+``fine-tune`` / ``scratch``
+:func:`~clae_sdk.steering.policy_training.build_policy_training` instead) and
 one ``eval:<method>`` per method (:func:`~clae_sdk.steering.method_specs.evaluate_spec`).
 A stage is done when its ``marker`` exists (written last, atomically); a section with a
 ``path`` reuses that artifact instead, which must hold the same marker.
@@ -16,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from clae_sdk.runfile.checks import closed_loop_methods
+from clae_sdk.runfile.checks import trained_methods
 from clae_sdk.runfile.config import RunConfig, pick
 from clae_sdk.runfile.context import RunContext
 
@@ -83,20 +85,30 @@ def train_steering(ctx: RunContext) -> None:
     from clae_sdk.rewards import RewardWeights
     from clae_sdk.steering.build import build_steering_env, steer_record, write_steer_record
     from clae_sdk.steering.env import SteeringEnvConfig
+    from clae_sdk.steering.method_specs import TRAINED_POLICIES
+    from clae_sdk.steering.policy_training import build_policy_training, training_record
     from clae_sdk.steering.ppo import PPOConfig, train_ppo
 
     cfg = ctx.cfg
     run_wide = {"seed": cfg.run.seed, "device": cfg.run.device}
-    latents, option = ctx.latents()
-    env = build_steering_env(ctx.sae_dir, latents, ctx.behavior, cfg.steer.edit,
-                             cfg.policy.name, pick(SteeringEnvConfig, cfg.steer, **run_wide),
-                             pick(RewardWeights, cfg.steer), latents_option=option)
-    record = {**steer_record(env, ctx.sae_dir, cfg.steer.edit, cfg.policy.name),
-              "task_weights": dict(cfg.steer.task_weights)}
+    env_cfg = pick(SteeringEnvConfig, cfg.steer, **run_wide)
+    weights = pick(RewardWeights, cfg.steer)
+    ppo = pick(PPOConfig, cfg.steer, **run_wide)
+    method, model = trained_methods(cfg)[0], None
+    if method in TRAINED_POLICIES:
+        env, model = build_policy_training(method, ctx.behavior, cfg.policy.name, env_cfg,
+                                           weights, cfg.run.seed, ppo.hidden, ppo.thrust_std)
+        record = training_record(env, method, cfg.policy.name)
+    else:
+        latents, option = ctx.latents()
+        env = build_steering_env(ctx.sae_dir, latents, ctx.behavior, cfg.steer.edit,
+                                 cfg.policy.name, env_cfg, weights, latents_option=option)
+        record = steer_record(env, ctx.sae_dir, cfg.steer.edit, cfg.policy.name)
+    record["task_weights"] = dict(cfg.steer.task_weights)
     ctx.paths.steer.mkdir(parents=True, exist_ok=True)
     write_steer_record(ctx.paths.steer, record, resume=ctx.resume)
-    train_ppo(env, pick(PPOConfig, cfg.steer, **run_wide), run_dir=ctx.paths.steer,
-              resume=ctx.resume, progress=ctx.progress)
+    train_ppo(env, ppo, run_dir=ctx.paths.steer, resume=ctx.resume, progress=ctx.progress,
+              model=model)
 
 
 def evaluate(method: str) -> Callable[[RunContext], None]:
@@ -106,7 +118,7 @@ def evaluate(method: str) -> Callable[[RunContext], None]:
         from clae_sdk.atomic import atomic_write_text
         from clae_sdk.linear_probe import ProbeTarget
         from clae_sdk.steering.method_specs import (
-            CLOSED_LOOP_EDITS,
+            TRAINED_METHODS,
             MethodSpec,
             evaluate_spec,
             spec_from_run,
@@ -117,7 +129,7 @@ def evaluate(method: str) -> Callable[[RunContext], None]:
                           eta=settings.eta, linear_probe=ctx.paths.linear_probe,
                           activations=ctx.activations, ridge=settings.ridge,
                           probe_target=ProbeTarget.parse(settings.probe_target))
-        if method in CLOSED_LOOP_EDITS:
+        if method in TRAINED_METHODS:
             spec = spec_from_run(spec, ctx.steer_dir, ctx.behavior.name)
         elif method == "sae":
             spec = replace(spec, sae=ctx.sae_dir)
@@ -136,14 +148,22 @@ def evaluate(method: str) -> Callable[[RunContext], None]:
 
 
 def stage_plan(cfg: RunConfig) -> list[Stage]:
-    """The stages of ``cfg`` in order (``steer`` only when a closed-loop method is evaluated)."""
-    stages = [
-        Stage("collect", "collect", lambda c: c.paths.activations, "", collect),
-        Stage("sae", "sae", lambda c: c.paths.sae, "cfg.json", train_sae),
-        Stage("probe", "probe", lambda c: c.paths.probe, "", select_latents),
-    ]
-    if closed_loop_methods(cfg):
-        stages.append(Stage("steer", "steer", lambda c: c.paths.steer, "actor/config.json",
+    """The stages of ``cfg`` in order: ``collect``, ``sae`` and ``probe`` unless every method
+    does without an SAE (``base``, ``fine-tune``, ``scratch``), ``steer`` when a trained
+    method is evaluated, then the evaluations."""
+    from clae_sdk.steering.method_specs import TRAINED_POLICIES
+
+    stages = []
+    if any(m not in ("base", *TRAINED_POLICIES) for m in cfg.eval.methods):
+        stages += [
+            Stage("collect", "collect", lambda c: c.paths.activations, "", collect),
+            Stage("sae", "sae", lambda c: c.paths.sae, "cfg.json", train_sae),
+            Stage("probe", "probe", lambda c: c.paths.probe, "", select_latents),
+        ]
+    trained = trained_methods(cfg)
+    if trained:
+        made = "policy" if trained[0] in TRAINED_POLICIES else "actor"
+        stages.append(Stage("steer", "steer", lambda c: c.paths.steer, f"{made}/config.json",
                             train_steering))
     for method in cfg.eval.methods:
         stages.append(Stage(f"eval:{method}", "", lambda c, m=method: c.paths.eval(m), "",

@@ -12,7 +12,7 @@ from typing import Any
 from clae_sdk.behavior import Behavior
 from clae_sdk.errors import ClaeError
 from clae_sdk.rewards import RewardWeights
-from clae_sdk.steering.env import SteeringEnv, SteeringEnvConfig
+from clae_sdk.steering.env import BehaviorEnv, SteeringEnv, SteeringEnvConfig
 
 STEER_CONFIG = "steer_config.json"  # what ``clae steer train`` records in its run directory
 
@@ -85,20 +85,25 @@ def build_steering_env(sae: str | Path, latents: Sequence[int],
     return SteeringEnv(module, point, basis, form, list(latents), behavior_item, config, weights)
 
 
-def steer_record(env: SteeringEnv, sae: str | Path, edit: str, policy: str) -> dict[str, Any]:
-    """What a steering run records in ``steer_config.json`` (read back by ``clae eval
-    --steer-run``): behavior, edit (registered name), SAE, latents, policy, point, env and
-    reward settings."""
+def env_record(env: BehaviorEnv) -> dict[str, Any]:
+    """The env and reward settings every training run records in ``steer_config.json``."""
     cfg = env.config
-    return {"behavior": env.behavior.name, "edit": edit, "sae": str(Path(sae).resolve()),
-            "latents": [int(j) for j in env.latents.tolist()], "policy": policy,
-            "point": env.point.path, "scenario": env.scenario, "splice": cfg.splice,
+    return {"behavior": env.behavior.name, "scenario": env.scenario,
             "action_repeat": cfg.action_repeat,
             "num_envs": cfg.num_envs, "num_drones": cfg.num_drones,
             "episode_seconds": cfg.episode_seconds, "noise": cfg.noise,
             "weights": dataclasses.asdict(env.weights), "obs_dim": env.obs_dim,
-            "head_dim": env.behavior.head_dim, "num_params": env.num_params,
-            "device": cfg.device}
+            "head_dim": env.behavior.head_dim, "device": cfg.device}
+
+
+def steer_record(env: SteeringEnv, sae: str | Path, edit: str, policy: str) -> dict[str, Any]:
+    """What a steering run records in ``steer_config.json`` (read back by ``clae eval
+    --steer-run``): behavior, edit (registered name), SAE, latents, policy, point, env and
+    reward settings."""
+    return {**env_record(env), "edit": edit, "sae": str(Path(sae).resolve()),
+            "latents": [int(j) for j in env.latents.tolist()], "policy": policy,
+            "point": env.point.path, "splice": env.config.splice,
+            "num_params": env.num_params}
 
 
 def record_sae(steer_dir: str | Path, record: dict[str, Any]) -> Path:

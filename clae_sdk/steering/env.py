@@ -4,7 +4,13 @@ A :class:`~clae_sdk.steering.env_protocol.BatchedEnv` for :func:`train_ppo`. Age
 the robots of every env, flattened **env-major**: agent ``a = env * num_drones + robot``
 (``tensor.reshape(E * N, ...)`` of an ``[E, N, ...]`` tensor).
 
-One step, for all robots at once (no loop over robots):
+The episodes, rewards and checkpoints are :class:`BehaviorEnv`'s, which acts through a
+:class:`Control`: :class:`SteeringEnv` is the one whose control is an SAE edit of the
+frozen policy (:class:`SteeringObservation`, described below); the fine-tune and
+from-scratch ablations act on the thrusts themselves
+(:class:`~clae_sdk.steering.thrust_control.ThrustControl`).
+
+One step of :class:`SteeringEnv`, for all robots at once (no loop over robots):
 
 1. the action of each agent is its edit parameters ``p`` (``[A, P]``, in the edit form's
    bounds; clamped, and a non-finite row leaves that robot unedited);
@@ -45,7 +51,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 from torch import nn
@@ -90,6 +96,7 @@ class SteeringObservation:
 
     policy: nn.Module
     point: InterventionPoint
+    form: EditForm
     target: EditTarget
     behavior: Behavior
     low: torch.Tensor
@@ -104,7 +111,7 @@ class SteeringObservation:
         """The layout of ``form`` edits of ``target``'s latents, tensors on ``device``."""
         k = len(target.latents)
         low, high = form.bounds(k)
-        return cls(policy, point, target, behavior, low.to(device, torch.float32),
+        return cls(policy, point, form, target, behavior, low.to(device, torch.float32),
                    high.to(device, torch.float32), form.identity(k).to(device, torch.float32),
                    target.latents.to(device))
 
@@ -135,45 +142,62 @@ class SteeringObservation:
         unit = (params - self.low) / (self.high - self.low)
         return torch.cat([head.float(), self.latent_features(obs).float(), unit], -1)
 
+    def thrusts(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
+        """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
+        ``params [E, N, P]``."""
+        return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
 
-class SteeringEnv:
-    """Steer the frozen ``policy`` through ``form`` edits of SAE latents ``latents``."""
 
-    def __init__(self, policy: nn.Module, point: InterventionPoint, sae: SAEBasis,
-                 form: EditForm, latents: Sequence[int] | torch.Tensor, behavior: Behavior,
+class Control(Protocol):
+    """What a :class:`BehaviorEnv` learns to act through: the action box, the per-robot
+    observation and the thrusts an action gives (:class:`SteeringObservation`: SAE edits of
+    the frozen policy; :class:`~clae_sdk.steering.thrust_control.ThrustControl`: the
+    thrusts themselves)."""
+
+    low: torch.Tensor
+    high: torch.Tensor
+    identity: torch.Tensor
+
+    @property
+    def dim(self) -> int: ...
+
+    def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor: ...
+
+    def next_params(self, params: torch.Tensor) -> torch.Tensor: ...
+
+    def __call__(self, state: Any, obs: torch.Tensor, context: Any,
+                 params: torch.Tensor) -> torch.Tensor: ...
+
+    def thrusts(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor: ...
+
+
+class BehaviorEnv:
+    """The simulator with a behavior's reward, acted on through ``control`` (module doc:
+    steps, action repeat, episodes, resets and checkpoints)."""
+
+    def __init__(self, control: Control, behavior: Behavior,
                  config: SteeringEnvConfig | None = None,
                  weights: RewardWeights | None = None):
         self.config = cfg = config or SteeringEnvConfig()
         self.device = resolve_device(cfg.device)
-        self.policy, self.point, self.form, self.behavior = (policy.to(self.device), point,
-                                                             form, behavior)
+        self.observation, self.behavior = control, behavior
         self.weights = weights or RewardWeights()
-        self.sae = sae.to(self.device)
-        self.target = EditTarget(self.sae, latents, cfg.splice)
-        self.observation = SteeringObservation.build(self.policy, point, form, self.target,
-                                                     behavior, self.device)
-        self.latents = self.observation.latents
-        self.action_low, self.action_high = self.observation.low, self.observation.high
-        self.identity = self.observation.identity
-        self.action_start = self.identity  # PPO starts its policy at the unedited policy
-        self.num_params = form.num_params(len(self.latents))
+        self.action_low, self.action_high = control.low, control.high
+        self.identity = control.identity
+        self.num_params = control.identity.numel()
         self.scenario = cfg.scenario or behavior.scenario
         self.sim = Simulator(cfg.num_envs, cfg.num_drones, self.scenario, noise=cfg.noise,
                              seed=cfg.seed, device=self.device,
                              episode_seconds=cfg.episode_seconds)
-        width = point.read(self.policy, self.sim.obs).shape[-1]
-        if width != self.sae.cfg.d_in:
-            raise ClaeError(f"the SAE has d_in={self.sae.cfg.d_in}, but the policy's activation "
-                            f"at {point.path!r} is {width}-d")
         if cfg.action_repeat < 1 or self.sim.config.episode_steps % cfg.action_repeat:
             raise ClaeError(f"action_repeat={cfg.action_repeat} must be >= 1 and divide the "
                             f"episode's {self.sim.config.episode_steps} steps")
         self.num_agents = cfg.num_envs * cfg.num_drones
-        self.obs_dim = self.observation.dim
+        self.obs_dim = control.dim
         self.generator = behavior_generator(cfg.seed)
         self.context: Any = None
         self.tick = 0
-        self.params = self.observation.initial_params(cfg.num_envs, cfg.num_drones)
+        self.params = control.initial_params(cfg.num_envs, cfg.num_drones)
         self.episode_return = torch.zeros(self.num_agents, device=self.device)
         # step's constant outputs, made once: ``info["truncated"]`` by ``done`` (read-only
         # expanded views) and the empty ``info["episodic_return"]`` of the other steps
@@ -201,12 +225,12 @@ class SteeringEnv:
     @torch.no_grad()
     def step(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
                                                    dict[str, Any]]:
-        """Apply edit parameters ``[A, P]``; returns ``(obs, reward [A], done [A], info)``."""
+        """Apply actions ``[A, P]``; returns ``(obs, reward [A], done [A], info)``."""
         e, n = self.config.num_envs, self.config.num_drones
         params = torch.as_tensor(actions).to(self.device, torch.float32)
         if tuple(params.shape) != (self.num_agents, self.num_params):
             raise ValueError(f"actions must have shape ({self.num_agents}, {self.num_params}) "
-                             f"(agents, edit params), got {tuple(params.shape)}")
+                             f"(agents, action values), got {tuple(params.shape)}")
         params = params.reshape(e, n, self.num_params)
         reward = collisions = None
         for _ in range(self.config.action_repeat):
@@ -234,13 +258,13 @@ class SteeringEnv:
 
     # ------------------------------------------------------------------- pieces
     def steer_step(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
-        """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
+        """The thrusts ``[E, N, 4]`` for ``obs [E, N, 40]`` under the actions
         ``params [E, N, P]`` (also for deterministic evaluation of a steering policy)."""
-        return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
+        return self.observation.thrusts(obs, params)
 
     @torch.no_grad()
     def observe(self) -> torch.Tensor:
-        """The steering observation ``[A, obs_dim]`` of the current state (see module doc)."""
+        """The observation ``[A, obs_dim]`` of the current state (see module doc)."""
         obs = self.observation(self.sim.state, self.sim.obs, self.context, self.params)
         return obs.reshape(self.num_agents, self.obs_dim)
 
@@ -269,3 +293,25 @@ class SteeringEnv:
         self.tick = int(state["tick"])
         self.params = state["params"].to(self.device, torch.float32)
         self.episode_return = state["episode_return"].to(self.device, torch.float32)
+
+
+class SteeringEnv(BehaviorEnv):
+    """Steer the frozen ``policy`` through ``form`` edits of SAE latents ``latents``."""
+
+    def __init__(self, policy: nn.Module, point: InterventionPoint, sae: SAEBasis,
+                 form: EditForm, latents: Sequence[int] | torch.Tensor, behavior: Behavior,
+                 config: SteeringEnvConfig | None = None,
+                 weights: RewardWeights | None = None):
+        device = resolve_device((config or SteeringEnvConfig()).device)
+        self.policy, self.point, self.form = policy.to(device), point, form
+        self.sae = sae.to(device)
+        self.target = EditTarget(self.sae, latents, (config or SteeringEnvConfig()).splice)
+        control = SteeringObservation.build(self.policy, point, form, self.target, behavior,
+                                            device)
+        self.latents = control.latents
+        self.action_start = control.identity  # PPO starts its policy at the unedited policy
+        super().__init__(control, behavior, config, weights)
+        width = point.read(self.policy, self.sim.obs).shape[-1]
+        if width != self.sae.cfg.d_in:
+            raise ClaeError(f"the SAE has d_in={self.sae.cfg.d_in}, but the policy's activation "
+                            f"at {point.path!r} is {width}-d")

@@ -6,8 +6,11 @@ nothing edited: the check that the SAE keeps the policy's behavior) the SAE; ``c
 (or a ``clae steer train`` run directory, whose ``steer_config.json`` gives them);
 ``fixed-scalar`` the SAE and latents (the first one is ``j``, the top latent of a probe
 result); ``linear-probe`` a saved linear probe (or an
-activation dataset to fit one on). A missing ``alpha`` / ``eta`` is tuned with
-:mod:`clae_sdk.steering.sweep` and the sweep is returned with the method's record.
+activation dataset to fit one on); ``fine-tune`` / ``scratch`` (the ablations that train the
+navigation policy itself, :mod:`clae_sdk.steering.policy_training`) the trained policy as
+``policy`` (a checkpoint directory, or the training run's ``policy/``). A missing
+``alpha`` / ``eta`` is tuned with :mod:`clae_sdk.steering.sweep` and the sweep is returned
+with the method's record.
 """
 
 from __future__ import annotations
@@ -27,8 +30,10 @@ from clae_sdk.steering.methods import SteeringMethod
 from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED, SWEEP_SEED_OFFSET
 
 METHODS: tuple[str, ...] = ("base", "sae", "fixed-scalar", "linear-probe", "multiplicative",
-                             "clae")
+                             "clae", "fine-tune", "scratch")
 CLOSED_LOOP_EDITS = {"clae": "affine", "multiplicative": "multiplicative"}
+TRAINED_POLICIES = ("fine-tune", "scratch")  # see clae_sdk.steering.policy_training
+TRAINED_METHODS = (*CLOSED_LOOP_EDITS, *TRAINED_POLICIES)  # a run trains one of these
 
 
 @dataclass
@@ -65,24 +70,30 @@ class SweepSettings:
 
 
 def spec_from_run(spec: MethodSpec, run: Path, behavior: str) -> MethodSpec:
-    """``spec`` with the actor, SAE, latents, policy and splice of a steer-train run."""
+    """``spec`` with what a training run made: for ``clae`` / ``multiplicative`` (a steer-train
+    run) the actor, SAE, latents, policy and splice; for ``fine-tune`` / ``scratch`` the
+    trained policy."""
     path = Path(run) / STEER_CONFIG
     try:
         record = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ClaeError(f"--run {run}: cannot read {path} ({exc})") from exc
-    want = CLOSED_LOOP_EDITS.get(spec.method)
-    if want is None:
-        raise ClaeError(f"--run is for the closed-loop methods ({', '.join(CLOSED_LOOP_EDITS)}), "
+    if spec.method not in TRAINED_METHODS:
+        raise ClaeError(f"--run is for the trained methods ({', '.join(TRAINED_METHODS)}), "
                         f"not {spec.method!r}")
-    if record.get("edit") != want:
-        match = [m for m, e in CLOSED_LOOP_EDITS.items() if e == record.get("edit")]
-        hint = f"; use --method {match[0]}" if match else ""
-        raise ClaeError(f"{path}: the run trained edit {record.get('edit')!r}, but --method "
-                        f"{spec.method} evaluates {want!r}{hint}")
+    trained = record.get("training") or next(
+        (m for m, e in CLOSED_LOOP_EDITS.items() if e == record.get("edit")), None)
+    if trained != spec.method:
+        what = (f"trained edit {record.get('edit')!r}" if "edit" in record
+                else f"is a {record.get('training')!r} training")
+        hint = f"; use --method {trained}" if trained else ""
+        raise ClaeError(f"{path}: the run {what}, not what --method {spec.method} "
+                        f"evaluates{hint}")
     if record.get("behavior") != behavior:
         raise ClaeError(f"{path}: the run steers behavior {record.get('behavior')!r}, not "
                         f"{behavior!r}")
+    if spec.method in TRAINED_POLICIES:
+        return replace(spec, policy=str(Path(run) / "policy"))
     try:
         return replace(spec, actor=Path(run) / "actor", sae=record_sae(run, record),
                        latents=[int(j) for j in record["latents"]],
@@ -102,10 +113,15 @@ def build_method(spec: MethodSpec, behavior: Behavior, device: str = "cpu",
 
     if spec.method not in METHODS:
         raise UnknownNameError("method", spec.method, list(METHODS))
+    if spec.method in TRAINED_POLICIES and not Path(spec.policy).is_dir():
+        raise ClaeError(f"--method {spec.method} needs --steer-run DIR (a {spec.method} "
+                        "training run) or --policy DIR (the policy it trained)")
     policy = load_policy_spec(spec.policy, device)
     point_name, point = policy_intervention_point(spec.policy)
     record: dict[str, Any] = {"policy": spec.policy, "point": point_name}
     if spec.method == "base":
+        return BaseMethod(policy), record
+    if spec.method in TRAINED_POLICIES:
         return BaseMethod(policy), record
     if spec.method == "sae":
         from clae_sdk.sae.io import load_sae

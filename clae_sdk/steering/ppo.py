@@ -9,11 +9,13 @@ minibatch steps. ``global_step`` counts agent-steps (env steps x agents).
 With a ``run_dir`` the trainer writes ``train_config.json``, ``scalars.csv`` (one row per
 update), ``checkpoint.pt`` (every ``checkpoint_every`` updates and at the end),
 ``scalars.png`` and the final policy under ``actor/`` (see
-:mod:`clae_sdk.steering.checkpoint`). ``resume=True`` continues from ``checkpoint.pt``:
-model, optimizer, RNG states, scalar history, the last observation and, for an env with
-``state_dict`` / ``load_state_dict``, the env itself, so the result on CPU is bit-identical
-to an uninterrupted run. An env without them is reset with the seed
-``seed + 1_000_003 * update`` on resume (the run then differs from an uninterrupted one).
+:mod:`clae_sdk.steering.checkpoint`; a given ``model`` saves itself under its own
+``artifact`` name, e.g. a trained navigation policy under ``policy/``). ``resume=True``
+continues from ``checkpoint.pt``: model, optimizer, RNG states, scalar history, the last
+observation and, for an env with ``state_dict`` / ``load_state_dict``, the env itself, so
+the result on CPU is bit-identical to an uninterrupted run. An env without them is reset
+with the seed ``seed + 1_000_003 * update`` on resume (the run then differs from an
+uninterrupted one).
 """
 
 from __future__ import annotations
@@ -33,8 +35,7 @@ from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
 from clae_sdk.progress import progress_bar
-from clae_sdk.steering.actor_critic import ActorCritic
-from clae_sdk.steering.checkpoint import save_actor
+from clae_sdk.steering.actor_critic import ActorCritic, PPOModel
 from clae_sdk.steering.env_protocol import BatchedEnv
 from clae_sdk.steering.scalars import append_scalars, plot_scalars, write_scalars
 
@@ -91,6 +92,9 @@ class PPOConfig:
     start_concentration: float = 1.2
     """Beta head: the smaller Beta parameter of the start distribution around the env's
     ``action_start`` (> 1; larger explores less widely at first)"""
+    thrust_std: float = 0.1
+    """fine-tune / scratch: the starting standard deviation of the Gaussian on each thrust
+    (in the thrusts' [-1, 1] units)"""
     seed: int = 0
     """seed of torch's RNG and of the first ``env.reset``"""
     device: str = "cpu"
@@ -103,11 +107,11 @@ class PPOConfig:
 class PPOResult:
     """The trained model and one scalar row per update (the rows of ``scalars.csv``)."""
 
-    model: ActorCritic
+    model: PPOModel
     history: list[dict[str, float]]
 
 
-Callback = Callable[[dict[str, float], ActorCritic], None]
+Callback = Callable[[dict[str, float], PPOModel], None]
 
 
 def _step(env: BatchedEnv, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor,
@@ -171,8 +175,10 @@ def check_batch(cfg: PPOConfig, num_agents: int) -> int:
 
 def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None,
               resume: bool = False, progress: bool = True,
-              callbacks: Sequence[Callback] = ()) -> PPOResult:
-    """Train a steering policy on ``env``; ``callbacks`` get each update's row and the model."""
+              callbacks: Sequence[Callback] = (), model: PPOModel | None = None) -> PPOResult:
+    """Train a steering policy on ``env`` (or ``model``, for instance a
+    :class:`~clae_sdk.steering.policy_actor_critic.PolicyActorCritic`); ``callbacks`` get
+    each update's row and the model."""
     device = resolve_device(cfg.device)
     agents, batch_size = env.num_agents, cfg.num_steps * env.num_agents
     num_updates = check_batch(cfg, agents)
@@ -180,9 +186,11 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
     ckpt_path = run / CHECKPOINT_FILE if run is not None else None
 
     torch.manual_seed(cfg.seed)
-    model = ActorCritic(env.obs_dim, env.action_low, env.action_high, cfg.head,
-                        cfg.hidden, start=getattr(env, "action_start", None),
-                        start_concentration=cfg.start_concentration).to(device)
+    if model is None:
+        model = ActorCritic(env.obs_dim, env.action_low, env.action_high, cfg.head,
+                            cfg.hidden, start=getattr(env, "action_start", None),
+                            start_concentration=cfg.start_concentration)
+    model = model.to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, eps=1e-5)
     restorable = hasattr(env, "state_dict") and hasattr(env, "load_state_dict")
     history: list[dict[str, float]] = []
@@ -333,7 +341,8 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
                 callback(row, model)
 
     if run is not None:
-        save_actor(model, run / "actor", extra={"recipe": "ppo", "train": dataclasses.asdict(cfg)})
+        model.save(run / model.artifact, extra={"recipe": "ppo",
+                                                "train": dataclasses.asdict(cfg)})
         if history:
             plot_scalars(history, run / "scalars.png")
     return PPOResult(model, history)

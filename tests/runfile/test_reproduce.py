@@ -116,7 +116,8 @@ def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys
     assert "Ablations: formation" in out
     table = json.loads((root / "ablations" / "table_ablations.json").read_text())
     assert [r["method"] for r in table["rows"]] == [
-        "clae (Beta head)", "Gaussian head", "Gaussian-tanh head", "no SAE (raw activation)"]
+        "clae (Beta head)", "Gaussian head", "Gaussian-tanh head", "no SAE (raw activation)",
+        "fine-tune the base policy", "from scratch"]
     raw = json.loads((root / "ablations" / "raw" / "steer" / "steer_config.json").read_text())
     assert raw["num_params"] == 60 and len(raw["latents"]) == 30  # every raw dimension
     head = json.loads((root / "ablations" / "gaussian" / "steer" / "train_config.json")
@@ -125,5 +126,12 @@ def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys
     assert not (root / "ablations" / "clae" / "steer").exists()  # the formation run's policy
     assert {p.name for p in (root / "formation" / "figures").glob("*.png")} == {
         "learning_curves.png", "top_down_square_to_square.png", "top_down_random_to_square.png"}
-    assert [p.name for p in (root / "ablations" / "figures").glob("*.png")] == [
-        "learning_curves.png"]  # the heads' curves; the pictures are formation's
+    for run in ("fine_tune", "scratch"):  # the base policy itself, trained at 100 Hz
+        record = json.loads((root / "ablations" / run / "steer" / "steer_config.json")
+                            .read_text())
+        assert (record["training"], record["action_repeat"]) == (run.replace("_", "-"), 1)
+        assert (root / "ablations" / run / "steer" / "policy" / "config.json").is_file()
+        assert not (root / "ablations" / run / "sae").exists()
+    # the manifest's curve groups; the pictures are formation's
+    assert sorted(p.name for p in (root / "ablations" / "figures").glob("*.png")) == [
+        "learning_curves_heads.png", "learning_curves_training.png"]
