@@ -89,8 +89,26 @@ def steered_actions(policy: nn.Module, point: InterventionPoint, form: EditForm,
     return point.run(policy, lambda x: form.apply(x, params, target).x, obs)
 
 
+class BoxActions:
+    """Actions in the box ``[low, high]`` with a neutral ``identity`` (the unedited policy,
+    or zero thrusts): what a :class:`Control` keeps of the last action."""
+
+    low: torch.Tensor
+    high: torch.Tensor
+    identity: torch.Tensor
+
+    def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor:
+        """``[E, N, P]`` identity parameters (what the observation shows after a reset)."""
+        return self.identity.expand(num_envs, num_drones, -1).clone()
+
+    def next_params(self, params: torch.Tensor) -> torch.Tensor:
+        """The parameters the next observation shows: clamped, non-finite rows identity."""
+        finite = params.isfinite().all(-1, keepdim=True)
+        return torch.where(finite, params, self.identity).clamp(self.low, self.high)
+
+
 @dataclass
-class SteeringObservation:
+class SteeringObservation(BoxActions):
     """The per-robot steering observation ``[head, l_S, unit params]`` (module doc), shared
     by :class:`SteeringEnv` and the deterministic evaluation of a trained steering policy."""
 
@@ -123,15 +141,6 @@ class SteeringObservation:
     def latent_features(self, obs: torch.Tensor) -> torch.Tensor:
         """``[E, N, k]`` selected latents ``E(F(o))[S]`` of the unedited activation."""
         return self.target.sae.encode(self.point.read(self.policy, obs))[..., self.latents]
-
-    def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor:
-        """``[E, N, P]`` identity parameters (what the observation shows after a reset)."""
-        return self.identity.expand(num_envs, num_drones, -1).clone()
-
-    def next_params(self, params: torch.Tensor) -> torch.Tensor:
-        """The parameters the next observation shows: clamped, non-finite rows identity."""
-        finite = params.isfinite().all(-1, keepdim=True)
-        return torch.where(finite, params, self.identity).clamp(self.low, self.high)
 
     @torch.no_grad()
     def __call__(self, state: Any, obs: torch.Tensor, context: Any,

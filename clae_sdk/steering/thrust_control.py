@@ -20,13 +20,15 @@ import torch
 
 from clae_sdk.behavior import Behavior
 from clae_sdk.policies.attention import OBS_DIM
+from clae_sdk.steering.env import BoxActions
 
 THRUSTS = 4
 
 
 @dataclass
-class ThrustControl:
-    """The :class:`~clae_sdk.steering.env.Control` whose actions are the thrusts."""
+class ThrustControl(BoxActions):
+    """The :class:`~clae_sdk.steering.env.Control` whose actions are the thrusts (a
+    non-finite row is zero thrust commands)."""
 
     behavior: Behavior
     low: torch.Tensor
@@ -43,14 +45,6 @@ class ThrustControl:
     def dim(self) -> int:
         """``40 + head_dim``."""
         return OBS_DIM + self.behavior.head_dim
-
-    def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor:
-        return self.identity.expand(num_envs, num_drones, -1).clone()
-
-    def next_params(self, params: torch.Tensor) -> torch.Tensor:
-        """Clamped into the box; a non-finite row is zero thrust commands."""
-        finite = params.isfinite().all(-1, keepdim=True)
-        return torch.where(finite, params, self.identity).clamp(self.low, self.high)
 
     @torch.no_grad()
     def __call__(self, state: Any, obs: torch.Tensor, context: Any,
