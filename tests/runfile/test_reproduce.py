@@ -8,7 +8,7 @@ import pytest
 
 from clae_sdk.cli import main
 from clae_sdk.runfile.reproduce import load_runs, shipped_behaviors, shipped_runs
-from clae_sdk.steering.method_specs import METHODS
+from clae_sdk.steering.method_specs import METHODS, TRAINED_POLICIES
 
 ROWS = ["base", "sae", "fixed-scalar", "linear-probe", "multiplicative", "clae"]
 
@@ -21,7 +21,8 @@ def test_every_table_has_shipped_run_files():
 def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     assert [p.stem for p in shipped_runs(behavior)][0] == "clae"
     configs = load_runs(behavior, tmp_path)
-    assert sorted(m for c in configs for m in c.eval.methods) == sorted(METHODS)
+    table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
+    assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
     assert (first.sae.d_sae, first.probe.k, first.steer.total_steps) == (120, 8, 1_500_000)
     assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
@@ -54,9 +55,13 @@ def test_reproduce_quick_runs_everything_and_prints_table_a(quick):
     assert [r["method"] for r in table["rows"]] == ROWS
     assert len((out / "table_a.md").read_text().splitlines()) == 2 + len(ROWS)
     assert not (out / "multiplicative" / "sae").exists()  # shared, not made again
-    stages = json.loads((out / "base" / "stages.json").read_text())["invocations"][0]["stages"]
-    assert stages["sae"] == {"status": "reused", "seconds": stages["sae"]["seconds"],
-                             "output": str(out / "clae" / "sae")}
+    def stages(run):
+        return json.loads((out / run / "stages.json").read_text())["invocations"][0]["stages"]
+
+    sae = stages("multiplicative")["sae"]
+    assert sae == {"status": "reused", "seconds": sae["seconds"],
+                   "output": str(out / "clae" / "sae")}
+    assert list(stages("base")) == ["eval:base"]  # the base policy needs no SAE
     fixed = json.loads((out / "fixed_scalar" / "eval" / "fixed-scalar.json").read_text())
     assert fixed["config"]["sweep"]["episodes"] == 1  # alpha swept on the quick budget
 
