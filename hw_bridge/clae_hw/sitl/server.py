@@ -307,8 +307,10 @@ class SoftCrazyflie:
     def _fire(self, block: LogBlock) -> None:
         if not block.running or self._closed or self.logs.blocks.get(block.id) is not block:
             return
-        now = time.monotonic()
-        block.due = max(block.due + block.period_ms / 1000.0, now)
+        now, period = time.monotonic(), block.period_ms / 1000.0
+        # on time: keep the phase; more than a period late (a stalled machine): the next
+        # sample a period from now, as a timer would, not a burst with equal timestamps
+        block.due = block.due + period if block.due + period > now else now + period
         block.timer = self.reactor.call_at(block.due, lambda: self._fire(block))
         self._send_block(block)
 
