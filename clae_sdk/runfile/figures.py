@@ -60,9 +60,8 @@ def reproduce_figures(behavior: str, configs: Sequence[RunConfig], out: Path,
 
     figures = Path(out) / FIGURES
     figures.mkdir(parents=True, exist_ok=True)
-    steer = {_label(cfg): RunContext(cfg).steer_dir for cfg in configs}
-    trained = {cfg.run.name: (_label(cfg), steer[_label(cfg)]) for cfg in configs
-               if (steer[_label(cfg)] / "scalars.csv").is_file()}
+    steer = {cfg.run.name: (_label(cfg), RunContext(cfg).steer_dir) for cfg in configs}
+    trained = {name: run for name, run in steer.items() if (run[1] / "scalars.csv").is_file()}
     groups = {f"{LEARNING_CURVES}_{g}": names for g, names in curves.items()} if curves else {
         LEARNING_CURVES: list(trained)}
     made = []
@@ -72,9 +71,9 @@ def reproduce_figures(behavior: str, configs: Sequence[RunConfig], out: Path,
             made.append(learning_curves(runs, figures / f"{name}.png",
                                         f"learning curves: {', '.join(runs)}"))
     clae = [cfg for cfg in configs if cfg.run.name == "clae" and cfg.steer.behavior == behavior]
-    if clae and (steer[_label(clae[0])] / "actor").is_dir():
+    if clae and (steer["clae"][1] / "actor").is_dir():
         cfg = clae[0]
-        spec = spec_from_run(MethodSpec("clae"), steer[_label(cfg)], behavior)
+        spec = spec_from_run(MethodSpec("clae"), steer["clae"][1], behavior)
         comparison_figures(behavior, spec, figures, min(episodes, cfg.eval.episodes),
                            progress=progress, seconds=cfg.eval.episode_seconds)
         made += sorted(p for p in figures.glob("*.png")

@@ -162,7 +162,10 @@ def stage_plan(cfg: RunConfig) -> list[Stage]:
         ]
     trained = trained_methods(cfg)
     if trained:
-        made = "policy" if trained[0] in TRAINED_POLICIES else "actor"
+        from clae_sdk.steering.actor_critic import ActorCritic
+        from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
+
+        made = (PolicyActorCritic if trained[0] in TRAINED_POLICIES else ActorCritic).artifact
         stages.append(Stage("steer", "steer", lambda c: c.paths.steer, f"{made}/config.json",
                             train_steering))
     for method in cfg.eval.methods:

@@ -311,10 +311,11 @@ class SteeringEnv(BehaviorEnv):
                  form: EditForm, latents: Sequence[int] | torch.Tensor, behavior: Behavior,
                  config: SteeringEnvConfig | None = None,
                  weights: RewardWeights | None = None):
-        device = resolve_device((config or SteeringEnvConfig()).device)
+        config = config or SteeringEnvConfig()
+        device = resolve_device(config.device)
         self.policy, self.point, self.form = policy.to(device), point, form
         self.sae = sae.to(device)
-        self.target = EditTarget(self.sae, latents, (config or SteeringEnvConfig()).splice)
+        self.target = EditTarget(self.sae, latents, config.splice)
         control = SteeringObservation.build(self.policy, point, form, self.target, behavior,
                                             device)
         self.latents = control.latents

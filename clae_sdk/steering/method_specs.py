@@ -25,14 +25,17 @@ from clae_sdk.behavior import Behavior
 from clae_sdk.errors import ClaeError, UnknownNameError
 from clae_sdk.eval import DEFAULT_BATCH
 from clae_sdk.linear_probe import DEFAULT_RIDGE, ProbeTarget
+from clae_sdk.steering.actor_critic import ActorCritic
 from clae_sdk.steering.build import STEER_CONFIG, check_latents, record_sae
 from clae_sdk.steering.methods import SteeringMethod
+from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
+from clae_sdk.steering.policy_training import TRAININGS
 from clae_sdk.steering.sweep import SWEEP_EPISODES, SWEEP_SEED, SWEEP_SEED_OFFSET
 
 METHODS: tuple[str, ...] = ("base", "sae", "fixed-scalar", "linear-probe", "multiplicative",
                              "clae", "fine-tune", "scratch")
 CLOSED_LOOP_EDITS = {"clae": "affine", "multiplicative": "multiplicative"}
-TRAINED_POLICIES = ("fine-tune", "scratch")  # see clae_sdk.steering.policy_training
+TRAINED_POLICIES = tuple(TRAININGS)  # fine-tune, scratch
 TRAINED_METHODS = (*CLOSED_LOOP_EDITS, *TRAINED_POLICIES)  # a run trains one of these
 
 
@@ -93,9 +96,9 @@ def spec_from_run(spec: MethodSpec, run: Path, behavior: str) -> MethodSpec:
         raise ClaeError(f"{path}: the run steers behavior {record.get('behavior')!r}, not "
                         f"{behavior!r}")
     if spec.method in TRAINED_POLICIES:
-        return replace(spec, policy=str(Path(run) / "policy"))
+        return replace(spec, policy=str(Path(run) / PolicyActorCritic.artifact))
     try:
-        return replace(spec, actor=Path(run) / "actor", sae=record_sae(run, record),
+        return replace(spec, actor=Path(run) / ActorCritic.artifact, sae=record_sae(run, record),
                        latents=[int(j) for j in record["latents"]],
                        latents_option=f"--run {run}", policy=str(record["policy"]),
                        splice=str(record.get("splice", "reconstruction")),

@@ -31,17 +31,16 @@ class PolicyActorCritic(PPOModel):
 
     artifact = "policy"
 
-    def __init__(self, policy: AttentionNavPolicy, obs_dim: int, hidden: int = 64,
-                 init_std: float = 0.1):
+    def __init__(self, policy: AttentionNavPolicy, obs_dim: int, low: torch.Tensor,
+                 high: torch.Tensor, hidden: int = 64, init_std: float = 0.1):
         super().__init__()
         self.policy = policy.train().requires_grad_(True)
         self.obs_dim, self.hidden = int(obs_dim), int(hidden)
         self.obs_norm = RunningNorm(self.obs_dim)
         self.critic = value_mlp(self.obs_dim, self.hidden)
-        thrusts = policy.cfg.action_dim
-        self.log_std = nn.Parameter(torch.full((thrusts,), math.log(init_std)))
-        self.register_buffer("low", -torch.ones(thrusts))
-        self.register_buffer("high", torch.ones(thrusts))
+        self.log_std = nn.Parameter(torch.full((policy.cfg.action_dim,), math.log(init_std)))
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32).clone())
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32).clone())
 
     @property
     def action_dim(self) -> int:

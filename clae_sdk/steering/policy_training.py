@@ -71,7 +71,7 @@ def build_policy_training(training: str, behavior: Behavior, policy: str = "base
     device = resolve_device(config.device)
     env = BehaviorEnv(ThrustControl.build(behavior, device), behavior, config, weights)
     model = PolicyActorCritic(initial_policy(training, policy, seed, device), env.obs_dim,
-                              hidden, thrust_std)
+                              env.action_low, env.action_high, hidden, thrust_std)
     return env, model
 
 
