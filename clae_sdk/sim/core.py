@@ -213,6 +213,16 @@ class Simulator:
         }
         return obs, info
 
+    def detach(self) -> None:
+        """Cut the autograd graph at the current state and observations.
+
+        The step is differentiable (gradients flow from the state back to the actions of
+        earlier steps); backpropagation through time in windows calls this between them.
+        """
+        self.batch = BatchState(*(value.detach() if isinstance(value, torch.Tensor) else value
+                                  for value in self.batch))
+        self.obs = self.obs.detach()
+
     def set_state(self, **values: torch.Tensor) -> None:
         """Overwrite state fields given in the public layout (e.g. ``vel=`` [E, N, 3]).
 

@@ -14,7 +14,7 @@ import torch
 
 from clae_sdk.sim.params import CrazyflieParams
 from clae_sdk.sim.rotation import rotate_body
-from clae_sdk.sim.vec import cross
+from clae_sdk.sim.vec import cross, sqrt
 
 FLOOR_FRICTION = 0.6
 
@@ -78,6 +78,6 @@ def floor_friction(vel: torch.Tensor, support: torch.Tensor, dt: float) -> torch
 
     ``support`` is the floor's normal force per unit mass (0 off the floor).
     """
-    speed = (vel[0] * vel[0] + vel[1] * vel[1]).sqrt()
+    speed = sqrt(vel[0] * vel[0] + vel[1] * vel[1])
     keep = (1.0 - FLOOR_FRICTION * support * dt / speed.clamp_min(1e-9)).clamp_min(0.0)
     return torch.stack([vel[0] * keep, vel[1] * keep, vel[2]])

@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import torch
 
-from clae_sdk.sim.vec import norm
+from clae_sdk.sim.vec import norm, sqrt
 
 
 def pairwise(x: torch.Tensor) -> torch.Tensor:
@@ -32,7 +32,7 @@ def relative(pos: torch.Tensor, obstacles: torch.Tensor) -> Relative:
     dp = pairwise(pos)
     dx = pos[0].unsqueeze(1) - obstacles[0].unsqueeze(0)
     dy = pos[1].unsqueeze(1) - obstacles[1].unsqueeze(0)
-    return Relative(dp, norm(dp), dx, dy, (dx * dx + dy * dy).sqrt())
+    return Relative(dp, norm(dp), dx, dy, sqrt(dx * dx + dy * dy))
 
 
 def horizontal_axis(n: torch.Tensor) -> torch.Tensor:

@@ -24,6 +24,7 @@ from clae_sdk.sim.observations import observe
 from clae_sdk.sim.params import CrazyflieParams, SimConfig
 from clae_sdk.sim.sdf import grid_offsets
 from clae_sdk.sim.state import BatchState
+from clae_sdk.sim.vec import sqrt
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ def integrate(state: BatchState, actions: torch.Tensor, draws: Draws,
               ctx: StepContext) -> Motion:
     """Run the physics substeps of one control step for [4, N, E] actions."""
     u, nonfinite = sanitize(actions)
-    sqrt_u = u.sqrt()
+    sqrt_u = sqrt(u)
     thrust_noise, noise_term = state.thrust_noise, None
     if ctx.noise:  # OU process, drawn once per control step, multiplicative on the command
         thrust_noise = (1.0 - ctx.ou_theta) * thrust_noise + ctx.ou_sigma * draws.thrust

@@ -14,9 +14,31 @@ def dot(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return (a * b).sum(0)
 
 
+class _Sqrt(torch.autograd.Function):
+    """``x.sqrt()`` whose backward is 0 where the root is 0 (instead of infinite)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        root = x.sqrt()
+        ctx.save_for_backward(root)
+        return root
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        (root,) = ctx.saved_tensors
+        return torch.where(root > 0, grad / (2.0 * root).clamp_min(1e-30), 0.0)
+
+
+def sqrt(x: torch.Tensor) -> torch.Tensor:
+    """``x.sqrt()`` (the same values) whose gradient at 0 is 0 instead of infinite, so that
+    gradients through the simulator stay finite for a drone at rest or a drone's zero
+    distance to itself."""
+    return _Sqrt.apply(x) if torch.is_grad_enabled() else x.sqrt()
+
+
 def norm(v: torch.Tensor) -> torch.Tensor:
-    """Euclidean norm over axis 0."""
-    return (v * v).sum(0).sqrt()
+    """Euclidean norm over axis 0 (gradient 0 at the zero vector)."""
+    return sqrt((v * v).sum(0))
 
 
 def unit(v: torch.Tensor, eps: float = 1e-9) -> torch.Tensor:
