@@ -235,6 +235,13 @@ class BehaviorEnv:
     def step(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
                                                    dict[str, Any]]:
         """Apply actions ``[A, P]``; returns ``(obs, reward [A], done [A], info)``."""
+        return self.advance(actions)
+
+    def advance(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor,
+                                                      torch.Tensor, dict[str, Any]]:
+        """:meth:`step` with gradients: the reward keeps its autograd graph back to
+        ``actions`` (and, through the simulator, to the actions since the last
+        :meth:`detach`); the observations are detached."""
         e, n = self.config.num_envs, self.config.num_drones
         params = torch.as_tensor(actions).to(self.device, torch.float32)
         if tuple(params.shape) != (self.num_agents, self.num_params):
@@ -252,8 +259,8 @@ class BehaviorEnv:
             reward = gained if reward is None else reward + gained
             collisions = hits if collisions is None else collisions + hits
         reward = reward.reshape(self.num_agents)
-        self.params = self.observation.next_params(params)
-        self.episode_return += reward
+        self.params = self.observation.next_params(params.detach())
+        self.episode_return += reward.detach()
         done = self.tick >= self.episode_steps
         truncated = self._truncated[done]
         info: dict[str, Any] = {"truncated": truncated, "episodic_return": self._no_returns,
@@ -264,6 +271,10 @@ class BehaviorEnv:
             self.sim.reset()
             self._start_episode()
         return self.observe(), reward, truncated.clone(), info
+
+    def detach(self) -> None:
+        """Cut the autograd graph of :meth:`advance` here (the simulator's state)."""
+        self.sim.detach()
 
     # ------------------------------------------------------------------- pieces
     def steer_step(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
@@ -315,6 +326,8 @@ class SteeringEnv(BehaviorEnv):
         device = resolve_device(config.device)
         self.policy, self.point, self.form = policy.to(device), point, form
         self.sae = sae.to(device)
+        for frozen in (self.policy, self.sae):  # gradients (advance) reach the edits only
+            frozen.requires_grad_(False)
         self.target = EditTarget(self.sae, latents, config.splice)
         control = SteeringObservation.build(self.policy, point, form, self.target, behavior,
                                             device)

@@ -4,7 +4,9 @@ One batched torch env (:class:`~clae_sdk.steering.env_protocol.BatchedEnv`) hold
 agents that all act with one shared :class:`ActorCritic`. Each update collects
 ``num_steps`` steps of every agent, computes GAE advantages (never bootstrapping across a
 ``done``), and runs ``update_epochs`` epochs of ``num_minibatches`` clipped-surrogate
-minibatch steps. ``global_step`` counts agent-steps (env steps x agents).
+minibatch steps. ``global_step`` counts agent-steps (env steps x agents). With
+``warm_start_episodes`` a fresh run first warm-starts the actor on the reward's gradient
+through the env (:mod:`clae_sdk.steering.warm_start`).
 
 With a ``run_dir`` the trainer writes ``train_config.json``, ``scalars.csv`` (one row per
 update), ``checkpoint.pt`` (every ``checkpoint_every`` updates and at the end),
@@ -38,6 +40,7 @@ from clae_sdk.progress import progress_bar
 from clae_sdk.steering.actor_critic import ActorCritic, PPOModel
 from clae_sdk.steering.env_protocol import BatchedEnv
 from clae_sdk.steering.scalars import append_scalars, plot_scalars, write_scalars
+from clae_sdk.steering.warm_start import warm_start
 
 CHECKPOINT_FILE = "checkpoint.pt"
 # Fields that may change between a run and its resumption (they do not alter the updates
@@ -95,6 +98,13 @@ class PPOConfig:
     thrust_std: float = 0.1
     """fine-tune / scratch: the starting standard deviation of the Gaussian on each thrust
     (in the thrusts' [-1, 1] units)"""
+    warm_start_episodes: int = 0
+    """episodes of warm start before PPO: the deterministic action trained on the reward's
+    gradient through the simulator (``warm_start.py``; 0: none)"""
+    warm_start_window: int = 5
+    """env steps per backpropagated window of the warm start"""
+    warm_start_lr: float = 0.01
+    """Adam learning rate of the warm start"""
     seed: int = 0
     """seed of torch's RNG and of the first ``env.reset``"""
     device: str = "cpu"
@@ -209,6 +219,10 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
             ep_return = torch.zeros(agents, device=device)
         _set_rng_state(state["rng"], device)
     else:
+        if cfg.warm_start_episodes > 0:
+            warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
+                       cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,
+                       progress)
         next_obs = env.reset(seed=cfg.seed)
         ep_return = torch.zeros(agents, device=device)
     next_obs = next_obs.to(device, torch.float32)
