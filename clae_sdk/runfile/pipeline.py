@@ -28,11 +28,21 @@ MAY_CHANGE_ON_RESUME = {("run", "out"), ("run", "device")}
 Echo = Callable[[str], None]
 
 
+def _is_default(section: str, key: str, value: Any) -> bool:
+    from clae_sdk.runfile.schema import SECTIONS
+
+    spec = SECTIONS.get(section)
+    field = spec.field(key) if spec is not None else None
+    return field is not None and field.default == value
+
+
 def _changes(saved: dict[str, dict[str, Any]], now: dict[str, dict[str, Any]]) -> list[str]:
     changes = []
     for section in sorted(set(saved) | set(now)):
         old, new = saved.get(section, {}), now.get(section, {})
         for key in [*new, *(k for k in old if k not in new)]:
+            if key not in old and _is_default(section, key, new[key]):
+                continue  # a field newer than the saved config, at its default
             if (section, key) not in MAY_CHANGE_ON_RESUME and old.get(key) != new.get(key):
                 changes.append(f"{section}.{key}: {old.get(key)!r} -> {new.get(key)!r}")
     return changes

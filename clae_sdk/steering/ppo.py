@@ -146,6 +146,7 @@ def _set_rng_state(state: dict[str, Any], device: torch.device) -> None:
 
 def _check_resumable(saved: dict[str, Any], cfg: PPOConfig, path: Path) -> None:
     now = dataclasses.asdict(cfg)
+    saved = {**dataclasses.asdict(PPOConfig()), **saved}  # a newer field: its default
     changed = [k for k in now if k not in RESUMABLE_CHANGES and saved.get(k) != now[k]]
     if changed:
         diffs = ", ".join(f"{k}: {saved.get(k)!r} -> {now[k]!r}" for k in changed)

@@ -83,6 +83,25 @@ def test_an_existing_run_needs_resume_and_the_same_config(tiny_run, tmp_path, ca
     assert "cannot resume with a different config" in err and "steer.total_steps" in err
 
 
+def test_a_run_saved_before_a_new_field_resumes_with_the_field_at_its_default(tiny_run,
+                                                                             tmp_path):
+    path, run = tiny_run
+    old = tmp_path / "old"
+    shutil.copytree(run, old)
+    config = old / "config.toml"
+    lines = config.read_text().splitlines(keepends=True)
+    kept = [line for line in lines if not line.startswith("warm_start_")]
+    assert len(kept) == len(lines) - 3  # as written before the warm start existed
+    config.write_text("".join(kept))
+    assert main(["run", str(path), "--out", str(old), "--resume"]) == 0
+    assert set(last_statuses(old).values()) == {"skipped"}
+    changed = tmp_path / "warm.toml"
+    changed.write_text(set_field(path.read_text(), "steer", "warm_start_episodes", "2"))
+    config.write_text("".join(kept))
+    with pytest.raises(ClaeError, match="steer.warm_start_episodes: None -> 2"):
+        run_pipeline(load_run_config(changed, out=old), resume=True)
+
+
 def test_reused_artifacts_and_a_late_latent_check(tiny_run, tmp_path, capsys):
     """A run naming another run's SAE that does not exist yet when it is loaded: the latents
     are checked once the SAE is there, before the steering policy is trained."""

@@ -17,7 +17,7 @@ def test_the_example_run_file_reuses_the_shipped_sae_and_warm_starts():
     assert (cfg.steer.warm_start_episodes, cfg.steer.warm_start_window) == (4, 5)
     run_dir = ROOT / "runs" / "velocity_warm_start"  # the default out: paths start there
     assert (run_dir / cfg.sae.path).resolve() == ROOT / "clae_sdk/artifacts/velocity/clae/sae"
-    assert (run_dir / cfg.probe.path).is_file()
+    assert (run_dir / cfg.probe.path).resolve().is_file()
 
 
 def test_a_quick_warm_started_run_writes_the_warm_start_rows_then_trains(tmp_path, capsys):

@@ -79,6 +79,22 @@ def test_resume_of_an_env_without_state_restarts_it_from_a_seed(tmp_path):
     assert [row["update"] for row in result.history] == [0, 1, 2]
 
 
+def test_a_checkpoint_older_than_a_config_field_resumes_with_its_default(tmp_path):
+    cfg = dataclasses.replace(SMALL, total_steps=64 * 8 * 2, update_epochs=1)
+    train_ppo(TargetEnv(), cfg, tmp_path, progress=False)
+    path = tmp_path / "checkpoint.pt"
+    state = torch.load(path, weights_only=False)
+    for field in ("warm_start_episodes", "warm_start_window", "warm_start_lr"):
+        del state["config"][field]  # as written before the field existed
+    torch.save(state, path)
+    longer = dataclasses.replace(cfg, total_steps=64 * 8 * 3)
+    result = train_ppo(TargetEnv(), longer, tmp_path, resume=True, progress=False)
+    assert [row["update"] for row in result.history] == [0, 1, 2]
+    with pytest.raises(ClaeError, match="warm_start_episodes: 0 -> 2"):
+        train_ppo(TargetEnv(), dataclasses.replace(longer, warm_start_episodes=2), tmp_path,
+                  resume=True, progress=False)
+
+
 def test_outputs_scalars_plot_checkpoint_and_a_loadable_actor(tmp_path):
     cfg = dataclasses.replace(SMALL, total_steps=64 * 8 * 3, update_epochs=1, head="gaussian")
     result = train_ppo(TargetEnv(truncate=True), cfg, tmp_path, progress=False)
