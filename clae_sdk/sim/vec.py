@@ -33,7 +33,7 @@ def sqrt(x: torch.Tensor) -> torch.Tensor:
     """``x.sqrt()`` (the same values) whose gradient at 0 is 0 instead of infinite, so that
     gradients through the simulator stay finite for a drone at rest or a drone's zero
     distance to itself."""
-    return _Sqrt.apply(x) if torch.is_grad_enabled() else x.sqrt()
+    return _Sqrt.apply(x) if torch.is_grad_enabled() and x.requires_grad else x.sqrt()
 
 
 def norm(v: torch.Tensor) -> torch.Tensor:

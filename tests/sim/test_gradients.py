@@ -31,3 +31,8 @@ def test_a_rollout_from_rest_has_finite_nonzero_gradients_for_its_actions():
     assert torch.isfinite(grad).all()
     # more thrust, earlier, lifts every drone higher
     assert (grad[:20].sum(-1) > 0).all()
+
+
+def test_sqrt_of_an_input_without_gradient_is_the_plain_root():
+    x = torch.tensor([0.0, 4.0])
+    assert sqrt(x).grad_fn is None and torch.equal(sqrt(x), x.sqrt())
