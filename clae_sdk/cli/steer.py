@@ -93,3 +93,32 @@ def train(
     typer.echo(f"{out}: {len(result.history)} updates, {last.get('global_step', 0)} agent-steps, "
                f"last episodic return {last.get('episodic_return', float('nan')):.4g}; "
                f"policy in {out / 'actor'}")
+
+
+@app.command()
+def curves(
+    runs: Annotated[list[str], typer.Argument(
+        help="Steering run directories (with scalars.csv and steer_config.json), each as "
+             "DIR or LABEL=DIR (default label: the name of DIR's parent).")],
+    out: Annotated[Path, typer.Option(help="PNG to write.")],
+    title: Annotated[str, typer.Option(help="Figure title.")] = "learning curves",
+) -> None:
+    """Draw the learning curves of RUNS in one figure: episodic return against simulator
+    steps per robot (PPO's agent-steps times each run's action_repeat)."""
+    from clae_sdk.runfile.figures import learning_curves
+    from clae_sdk.steering.build import STEER_CONFIG
+
+    labelled: dict[str, Path] = {}
+    for run in runs:
+        label, _, path = run.rpartition("=")
+        steer = Path(path)
+        label = label or steer.resolve().parent.name
+        for name in ("scalars.csv", STEER_CONFIG):
+            if not (steer / name).is_file():
+                raise typer.BadParameter(f"{steer / name} not found: {run!r} is not a "
+                                         f"steering run directory", param_hint="RUNS")
+        if label in labelled:
+            raise typer.BadParameter(f"label {label!r} given twice (use LABEL=DIR)",
+                                     param_hint="RUNS")
+        labelled[label] = steer
+    typer.echo(learning_curves(labelled, out, title))

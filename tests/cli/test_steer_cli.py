@@ -80,3 +80,40 @@ def test_bad_arguments_are_one_line_with_exit_2(sae_dir, tmp_path, capsys, extra
     for needle in needles:
         assert needle in err, (needle, err)
     assert not (tmp_path / "run" / "scalars.csv").exists()
+
+
+def _steer_dir(path, action_repeat, returns):
+    from clae_sdk.steering.scalars import COLUMNS, write_scalars
+
+    path.mkdir(parents=True)
+    rows = [dict.fromkeys(COLUMNS, 0.0) | {"update": i, "global_step": 100 * (i + 1),
+                                            "episodic_return": r}
+            for i, r in enumerate(returns)]
+    write_scalars(path / "scalars.csv", rows)
+    (path / "steer_config.json").write_text(json.dumps({"action_repeat": action_repeat}))
+    return path
+
+
+def test_curves_draws_each_run_on_simulator_steps(tmp_path, capsys, monkeypatch):
+    import clae_sdk.steering.scalars as scalars
+
+    drawn = {}
+    real_save = scalars.save_figure
+
+    def keep(fig, path):
+        drawn.update({line.get_label(): (list(line.get_xdata()), list(line.get_ydata()))
+                      for line in fig.axes[0].lines})
+        return real_save(fig, path)
+
+    monkeypatch.setattr(scalars, "save_figure", keep)
+    steering = _steer_dir(tmp_path / "clae" / "steer", 10, [-3.0, -2.0])
+    tuned = _steer_dir(tmp_path / "tune" / "steer", 1, [-5.0, float("nan"), -4.0])
+    out = tmp_path / "figs" / "curves.png"
+    assert main(["steer", "curves", str(steering), f"fine-tune={tuned}", "--out", str(out)]) == 0
+    assert out.read_bytes().startswith(b"\x89PNG") and str(out) in capsys.readouterr().out
+    assert drawn["clae"] == ([1000, 2000], [-3.0, -2.0])  # 100 decisions x 10 steps each
+    assert drawn["fine-tune"] == ([100, 300], [-5.0, -4.0])  # updates without a return left out
+    assert main(["steer", "curves", str(tmp_path / "clae"), "--out", str(out)]) == 2
+    assert "clae/scalars.csv not found" in capsys.readouterr().err
+    assert main(["steer", "curves", str(steering), f"clae={tuned}", "--out", str(out)]) == 2
+    assert "label 'clae' given twice" in capsys.readouterr().err
