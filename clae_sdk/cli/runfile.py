@@ -20,12 +20,15 @@ def run(
     resume: Annotated[bool, typer.Option(
         help="Continue a run in OUT: skip the stages whose outputs exist.")] = False,
     quick: Annotated[bool, typer.Option(help=QUICK_HELP)] = False,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a field of the file, SECTION.FIELD=VALUE (a TOML value, e.g. "
+                      "steer.total_steps=8192 or steer.head=gaussian); repeatable.")] = None,
 ) -> None:
     """Collect -> SAE -> probe -> steer -> eval, as RUN.toml says, into the run directory."""
     from clae_sdk.runfile import config_toml, load_run_config
     from clae_sdk.runfile.pipeline import run_pipeline
 
-    cfg = load_run_config(file, out=out, quick=quick)
+    cfg = load_run_config(file, out=out, quick=quick, overrides=set_)
     if print_config:
         typer.echo(config_toml(cfg), nl=False)
         return

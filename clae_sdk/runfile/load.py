@@ -36,6 +36,33 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ClaeError(f"{path}: not valid TOML ({exc})") from None
 
 
+def apply_overrides(raw: dict[str, Any], overrides: list[str], source: str
+                    ) -> dict[str, Any]:
+    """``raw`` with each ``SECTION.FIELD=VALUE`` of ``overrides`` set (``VALUE`` read as a
+    TOML value, or as a string where it is none: ``steer.head=gaussian``); the result is
+    checked like the file itself."""
+    merged = {name: dict(value) if isinstance(value, dict) else value
+              for name, value in raw.items()}
+    for override in overrides:
+        key, sep, text = override.partition("=")
+        parts = key.strip().split(".")
+        if not sep or len(parts) < 2 or not all(parts):
+            raise RunFileError(source, f"--set {override!r}", "expected SECTION.FIELD=VALUE, "
+                               "e.g. steer.total_steps=8192")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        table = merged
+        for part in parts[:-1]:
+            inner = table.get(part, {})
+            if not isinstance(inner, dict):
+                raise RunFileError(source, key, f"is a value, not a section (--set {override!r})")
+            table[part] = table = dict(inner)
+        table[parts[-1]] = value
+    return merged
+
+
 def _tables(raw: dict[str, Any], source: str) -> dict[str, dict[str, Any]]:
     accepted = ", ".join(SECTIONS)
     for name, value in raw.items():
@@ -136,6 +163,8 @@ def build_run_config(raw: dict[str, Any], source: str, out: str | Path | None = 
 
 
 def load_run_config(path: str | Path, out: str | Path | None = None,
-                    quick: bool = False) -> RunConfig:
-    """Read, check and resolve the run file at ``path`` (see :func:`build_run_config`)."""
-    return build_run_config(read_toml(path), str(path), out, quick)
+                    quick: bool = False, overrides: list[str] | None = None) -> RunConfig:
+    """Read, check and resolve the run file at ``path`` with ``overrides``
+    (``SECTION.FIELD=VALUE``, :func:`apply_overrides`; see :func:`build_run_config`)."""
+    raw = apply_overrides(read_toml(path), overrides or [], str(path))
+    return build_run_config(raw, str(path), out, quick)

@@ -52,6 +52,28 @@ def test_print_config_takes_the_out_option_and_quick(tmp_path, capsys):
     assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 8  # sizes kept
 
 
+def test_set_overrides_fields_of_the_file_and_is_checked_like_it(tmp_path, capsys):
+    path = write_run(tmp_path / "tiny.toml")
+    parsed = tomllib.loads(print_config(
+        capsys, path, "--set", "steer.total_steps=512", "--set", "steer.head=gaussian",
+        "--set", "sae.architecture=\"topk\"", "--set", "sae.k=4", "--set", "eval.alpha=0.25",
+        "--set", "run.seed=7"))
+    assert parsed["steer"]["total_steps"] == 512 and parsed["steer"]["head"] == "gaussian"
+    assert parsed["sae"]["architecture"] == "topk" and parsed["sae"]["k"] == 4
+    assert parsed["eval"]["alpha"] == 0.25 and parsed["run"]["seed"] == 7
+    assert parsed["steer"]["num_envs"] == 2  # the file's other values stay
+    cfg = load_run_config(path, overrides=["steer.w_track=3"])  # a behavior's task weight
+    assert cfg.steer.task_weights == {"w_track": 3.0}
+    for override, needle in [("steer.nope=1", "steer.nope: unknown field; accepted: behavior"),
+                             ("steer.total_steps=many", "steer.total_steps"),
+                             ("steer", "expected SECTION.FIELD=VALUE"),
+                             ("steer.num_envs.x=1", "steer.num_envs.x: is a value, not a section"),
+                             ("steer.head.x=1", "steer.head: expected a string")]:
+        assert main(["run", str(path), "--set", override, "--print-config"]) == 2, override
+        err = capsys.readouterr().err
+        assert str(path) in err and needle in err and len(err.strip().splitlines()) == 1, err
+
+
 def _shipped(name):
     from clae_sdk.runfile.reproduce import RUNS_DIR
 
