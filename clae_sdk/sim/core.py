@@ -10,6 +10,7 @@ from dataclasses import fields
 import numpy as np
 import torch
 
+from clae_sdk.sim.clearance import proximity_penalty
 from clae_sdk.sim.noise import NoiseSource
 from clae_sdk.sim.observations import obs_dim
 from clae_sdk.sim.outcomes import Outcomes, outcomes
@@ -245,6 +246,11 @@ class Simulator:
         """[E, N, 40] observations of the current state (fresh sensor noise if noise is on)."""
         self.obs = observation(self.batch, self.ctx, self._noise.draw())
         return self.obs
+
+    def proximity_penalty(self, margin: float) -> torch.Tensor:
+        """[E, N] smooth penalty of every gap to a teammate or an obstacle under ``margin``
+        metres (:mod:`clae_sdk.sim.clearance`; differentiable, for warm starts)."""
+        return proximity_penalty(self.batch, self.ctx.arm, self.ctx.eye, margin).T
 
     def outcomes(self) -> Outcomes:
         """Goal distance, collision-free and success of the current episodes."""

@@ -20,6 +20,9 @@ Without ``"truncated"`` every ``done`` counts as a termination (no bootstrap).
 An env that also has ``state_dict()`` and ``load_state_dict(state)`` (see
 :class:`RestorableEnv`) is checkpointed with the trainer, which makes ``resume`` reproduce
 an uninterrupted run exactly on CPU.
+
+An env that also has ``advance`` and ``detach`` (see :class:`DifferentiableEnv`) can be
+warm-started on its reward's gradient (:mod:`clae_sdk.steering.warm_start`).
 """
 
 from __future__ import annotations
@@ -62,4 +65,27 @@ class RestorableEnv(BatchedEnv, Protocol):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore a state returned by :meth:`state_dict` (its tensors arrive on the CPU)."""
+        ...
+
+
+@runtime_checkable
+class DifferentiableEnv(Protocol):
+    """A batched env whose :meth:`advance` is ``step`` with gradients: the reward's graph
+    reaches back to the actions since the last :meth:`detach`."""
+
+    num_agents: int
+
+    def reset(self, seed: int | None = None) -> torch.Tensor: ...
+
+    def advance(self, actions: torch.Tensor) -> StepResult:
+        """``(obs, reward, done[, info])`` as ``step`` returns them, ``reward`` with its graph."""
+        ...
+
+    def detach(self) -> None:
+        """Cut the graph at the current state."""
+        ...
+
+    def proximity_penalty(self, margin: float) -> torch.Tensor:
+        """``[A]`` a smooth penalty of how close each agent is to a contact (0 with every
+        gap at least ``margin``), with its graph."""
         ...

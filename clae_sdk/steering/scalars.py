@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,28 +17,30 @@ from clae_sdk.atomic import atomic_write  # noqa: E402
 
 COLUMNS = ("update", "global_step", "episodic_return", "step_reward", "value_loss",
            "policy_loss", "entropy", "approx_kl", "clipfrac", "explained_variance", "sps", "lr")
+INTEGER_COLUMNS = frozenset({"update", "global_step", "sps", "window"})
 
 
-def _line(row: dict[str, float]) -> list[str]:
-    return [repr(float(row[c])) if c not in ("update", "global_step", "sps") else str(int(row[c]))
-            for c in COLUMNS]
+def _line(row: dict[str, float], columns: Sequence[str]) -> list[str]:
+    return [str(int(row[c])) if c in INTEGER_COLUMNS else repr(float(row[c])) for c in columns]
 
 
-def write_scalars(path: str | Path, history: list[dict[str, float]]) -> Path:
-    """Write the header and every row of ``history`` to ``path`` (atomically)."""
+def write_scalars(path: str | Path, history: list[dict[str, float]],
+                  columns: Sequence[str] = COLUMNS) -> Path:
+    """Write the header ``columns`` (default: PPO's) and every row of ``history`` to
+    ``path`` (atomically)."""
     def write(tmp: Path) -> None:
         with tmp.open("w", newline="") as fh:
             out = csv.writer(fh)
-            out.writerow(COLUMNS)
-            out.writerows(_line(row) for row in history)
+            out.writerow(columns)
+            out.writerows(_line(row, columns) for row in history)
 
     return atomic_write(path, write)
 
 
 def append_scalars(path: str | Path, row: dict[str, float]) -> None:
-    """Append one row to a CSV started by :func:`write_scalars`."""
+    """Append one row to a CSV of PPO's columns started by :func:`write_scalars`."""
     with Path(path).open("a", newline="") as fh:
-        csv.writer(fh).writerow(_line(row))
+        csv.writer(fh).writerow(_line(row, COLUMNS))
 
 
 def read_scalars(path: str | Path) -> list[dict[str, float]]:

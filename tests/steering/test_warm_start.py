@@ -25,6 +25,18 @@ class DifferentiableTargetEnv(TargetEnv):
         pass
 
 
+class WalledTargetEnv(DifferentiableTargetEnv):
+    """The toy env with a "wall" at 0.6 of the first action's range: its proximity
+    penalty grows as the last action passes ``0.6 - margin`` there."""
+
+    def step(self, actions):
+        self.unit = (actions - self.action_low) / (self.action_high - self.action_low)
+        return super().step(actions)
+
+    def proximity_penalty(self, margin):
+        return ((self.unit[:, 0] - (0.6 - margin)).clamp_min(0) / margin).square()
+
+
 def _velocity_env(num_envs=2, seconds=1.0):
     config = SteeringEnvConfig(num_envs=num_envs, noise=False, episode_seconds=seconds,
                                splice="error_preserving", action_repeat=10)
@@ -102,8 +114,31 @@ def test_train_ppo_warm_starts_then_trains_on(tmp_path):
 
 def test_warm_start_needs_a_differentiable_env():
     cfg = PPOConfig(total_steps=64 * 8, num_steps=8, num_minibatches=4, warm_start_episodes=1)
-    with pytest.raises(ClaeError, match=r"advance\(\) and detach\(\)"):
+    with pytest.raises(ClaeError, match=r"advance\(\) and detach\(\).*TargetEnv has no"):
         train_ppo(TargetEnv(), cfg, progress=False)
+    near = dataclasses.replace(cfg, warm_start_clearance=1.0)
+    with pytest.raises(ClaeError, match=r"has no proximity_penalty\(\)"):
+        train_ppo(DifferentiableTargetEnv(), near, progress=False)
+
+
+def test_the_clearance_term_keeps_the_warm_started_action_off_the_wall(tmp_path):
+    def warm(clearance):
+        env = WalledTargetEnv(num_agents=64, horizon=4)
+        torch.manual_seed(0)
+        model = ActorCritic(env.obs_dim, env.action_low, env.action_high)
+        rows = warm_start(env, model, 30, 4, 3e-2, 0.5, run_dir=tmp_path, progress=False,
+                          clearance=clearance, margin=0.1)
+        obs = env.reset(seed=9)
+        unit = (model.act(obs) - env.action_low) / (env.action_high - env.action_low)
+        beyond = env.target[:, 0] > 0.8  # targets behind the wall
+        return float(unit[beyond, 0].mean()), rows
+
+    free, plain_rows = warm(0.0)
+    kept, rows = warm(5.0)
+    assert free > 0.7 and kept < 0.62  # the plain warm start goes to the targets
+    # the penalty is recorded either way: the plain warm start ends deep in it
+    assert plain_rows[-1]["proximity"] > 1.0 > 0.1 > rows[-1]["proximity"]
+    assert "proximity" in (tmp_path / WARM_START_FILE).read_text().splitlines()[0]
 
 
 def test_warm_start_raises_the_velocity_return_of_the_deterministic_edit():
