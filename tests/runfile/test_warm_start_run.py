@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from clae_sdk.cli import main
 from clae_sdk.runfile import load_run_config
 from clae_sdk.steering.scalars import read_scalars
@@ -12,12 +14,17 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "runs" / "velocity_warm_start.toml"
 
 
-def test_the_example_run_file_reuses_the_shipped_sae_and_warm_starts():
-    cfg = load_run_config(EXAMPLE)
+@pytest.mark.parametrize(("name", "behavior", "clearance"),
+                         [("velocity", "velocity", 0.0), ("formation", "formation", 10.0)])
+def test_the_example_run_files_reuse_the_shipped_sae_and_warm_start(name, behavior, clearance):
+    cfg = load_run_config(ROOT / "examples" / "runs" / f"{name}_warm_start.toml")
     assert (cfg.steer.warm_start_episodes, cfg.steer.warm_start_window) == (4, 5)
-    run_dir = ROOT / "runs" / "velocity_warm_start"  # the default out: paths start there
-    assert (run_dir / cfg.sae.path).resolve() == ROOT / "clae_sdk/artifacts/velocity/clae/sae"
-    assert (run_dir / cfg.probe.path).resolve().is_file()
+    assert cfg.steer.behavior == behavior and cfg.steer.warm_start_clearance == clearance
+    run_dir = ROOT / "runs" / f"{name}_warm_start"  # the default out: paths start there
+    shipped = ROOT / "clae_sdk" / "artifacts" / behavior / "clae"
+    assert (run_dir / cfg.sae.path).resolve() == shipped / "sae"
+    assert (run_dir / cfg.probe.path).resolve() == shipped / "probe.json"
+    assert (shipped / "probe.json").is_file()
 
 
 def test_a_quick_warm_started_run_writes_the_warm_start_rows_then_trains(tmp_path, capsys):
