@@ -91,7 +91,7 @@ def test_a_run_saved_before_a_new_field_resumes_with_the_field_at_its_default(ti
     config = old / "config.toml"
     lines = config.read_text().splitlines(keepends=True)
     kept = [line for line in lines if not line.startswith("warm_start_")]
-    assert len(kept) == len(lines) - 3  # as written before the warm start existed
+    assert len(kept) == len(lines) - 5  # as written before the warm start existed
     config.write_text("".join(kept))
     assert main(["run", str(path), "--out", str(old), "--resume"]) == 0
     assert set(last_statuses(old).values()) == {"skipped"}
