@@ -308,9 +308,11 @@ class SoftCrazyflie:
         if not block.running or self._closed or self.logs.blocks.get(block.id) is not block:
             return
         now, period = time.monotonic(), block.period_ms / 1000.0
-        # on time: keep the phase; more than a period late (a stalled machine): the next
-        # sample a period from now, as a timer would, not a burst with equal timestamps
-        block.due = block.due + period if block.due + period > now else now + period
+        # on time: keep the phase; more than half a period late (a loaded machine): the
+        # next sample a period from now, as a timer would, so that samples stay at least
+        # half a period apart (not a burst with equal millisecond timestamps)
+        late = now - block.due
+        block.due = block.due + period if late <= period / 2 else now + period
         block.timer = self.reactor.call_at(block.due, lambda: self._fire(block))
         self._send_block(block)
 
