@@ -87,5 +87,5 @@ class DifferentiableEnv(Protocol):
 
     def proximity_penalty(self, margin: float) -> torch.Tensor:
         """``[A]`` a smooth penalty of how close each agent is to a contact (0 with every
-        gap at least ``margin``), with its graph."""
+        gap at least ``margin``), with its graph; needed only with a clearance weight."""
         ...
