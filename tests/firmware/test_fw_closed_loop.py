@@ -5,11 +5,11 @@ scenario: o_random for velocity, square_to_square for formation, cameras for ste
 The torch side is the SDK's ClosedLoopMethod with the bundle's action_repeat (the actor
 every K-th step, its params held in between); the C core does the same on its own tick,
 its formation teammates from the neighbour table (with the P2P group ids), its cameras
-from the world. Bundles: every shipped steering bundle; for each behavior with a C head
-that has no shipped bundle yet, a random bundle of the shipped layout and shapes (k = 8,
-error preserving, action_repeat 10: layout-velocity-clae, random-formation-errpres,
+from the world. Bundles: the shipped CLAE bundle of every behavior; for each behavior with a C
+head that has no shipped CLAE bundle yet, a random bundle of the shipped layout and shapes
+(k = 8, error preserving, action_repeat 10: layout-velocity-clae, random-formation-errpres,
 random-stealth-errpres). The per-step comparison with ClosedLoopMethod
-(test_fw_step.py) covers the other bundles.
+(test_fw_step.py) covers every bundle, the shipped multiplicative ones included.
 
 Which episode: a contact (drone-drone, obstacle, wall or floor) turns float differences
 of 1e-6 into centimetres, so the comparison is made on a contact-free torch episode. The
@@ -77,8 +77,12 @@ def _c_positions(compiled, seed: int) -> torch.Tensor:
 # before a behavior's first bundle ships: a random one of the shipped layout
 UNSHIPPED = {"velocity": "layout-velocity-clae", "formation": "random-formation-errpres",
              "stealth": "random-stealth-errpres"}
-CLOSED_LOOP = list(SHIPPED) + [name for behavior, name in UNSHIPPED.items()
-                               if behavior not in {bundle_behavior(p) for p in SHIPPED.values()}]
+# the CLAE bundle of every behavior (the other shipped bundles, multiplicative, differ only
+# in their edit form and follow the torch method step by step in test_fw_step.py)
+CLAE_BUNDLES = {name: path for name, path in SHIPPED.items() if path.name == "clae"}
+CLOSED_LOOP = list(CLAE_BUNDLES) + [
+    name for behavior, name in UNSHIPPED.items()
+    if behavior not in {bundle_behavior(p) for p in CLAE_BUNDLES.values()}]
 
 
 @pytest.mark.parametrize("name", CLOSED_LOOP)

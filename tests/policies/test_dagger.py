@@ -23,10 +23,12 @@ def test_fit_reduces_imitation_error_on_expert_data():
 
 
 def test_resume_gives_the_same_policy_as_an_uninterrupted_run(tmp_path):
-    full = train_base_policy(tmp_path / "full", TINY, progress=False)
-    one = dataclasses.replace(TINY, iterations=1)
+    small = dataclasses.replace(TINY, envs=4, episode_seconds=1.0, eval_episodes=2,
+                                eval_seconds=1.0)
+    full = train_base_policy(tmp_path / "full", small, progress=False)
+    one = dataclasses.replace(small, iterations=1)
     train_base_policy(tmp_path / "split", one, progress=False)
-    resumed = train_base_policy(tmp_path / "split", TINY, resume=True, progress=False)
+    resumed = train_base_policy(tmp_path / "split", small, resume=True, progress=False)
     assert [r["iteration"] for r in resumed] == [0, 1]
     assert resumed[-1]["loss"] == full[-1]["loss"]
     a = (tmp_path / "full" / "policy" / "policy.safetensors").read_bytes()

@@ -97,7 +97,8 @@ def test_shipping_a_reproduce_output_feeds_eval_and_the_demo(quick, tmp_path, mo
         theirs = json.loads((out / run / "eval" / f"{method}.json").read_text())
         for key in ("velocity_error", "collision_free_rate"):
             assert mine[key] == theirs[key], (method, key)  # same artifacts, same episodes
-    assert main(["demo", "velocity", "--out", str(tmp_path / "demo"), "--episodes", "1"]) == 0
+    assert main(["demo", "velocity", "--out", str(tmp_path / "demo"), "--episodes", "1",
+                 "--seconds", "1"]) == 0
     for name in ("velocity_traces.png", "top_down.png", "metrics.json"):
         assert (tmp_path / "demo" / name).stat().st_size > 1000
     metrics = json.loads((tmp_path / "demo" / "metrics.json").read_text())

@@ -142,7 +142,7 @@ def test_the_clearance_term_keeps_the_warm_started_action_off_the_wall(tmp_path)
 
 
 def test_warm_start_raises_the_velocity_return_of_the_deterministic_edit():
-    env = _velocity_env(num_envs=2, seconds=2.0)
+    env = _velocity_env()
     torch.manual_seed(0)
     model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
                         start_concentration=8.0)
