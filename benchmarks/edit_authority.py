@@ -8,7 +8,11 @@ simulator), keeps the best, and moves on. Prints the base policy's and the optim
 velocity error of the episode (docs/results.md, "Warm start: velocity"). It is a
 diagnostic of the edit's reach, not a method: it knows the future reference and the model.
 
-    python benchmarks/edit_authority.py [--envs 2] [--iters 10] [--seed 5]
+    python benchmarks/edit_authority.py [--envs 2] [--iters 10] [--seed 5] [--chunks N]
+
+``--chunks N`` optimises only the first N chunks (the printed errors are theirs); each
+chunk's line also gives the best loss found after 0, 10, 30, 100, ... Adam steps, which
+shows whether more steps would have found more.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from clae_sdk.steering.env import SteeringEnvConfig
 
 SHIPPED = "clae_sdk/artifacts/velocity/clae"
 CHUNK = 10  # decisions (1 s) optimised together
+MILESTONES = (10, 30, 100, 300, 1000)
 
 
 def main() -> None:
@@ -30,6 +35,7 @@ def main() -> None:
     parser.add_argument("--envs", type=int, default=2)
     parser.add_argument("--iters", type=int, default=10, help="Adam steps per chunk")
     parser.add_argument("--seed", type=int, default=5)
+    parser.add_argument("--chunks", type=int, default=None, help="optimise the first N only")
     args = parser.parse_args()
     cfg = SteeringEnvConfig(num_envs=args.envs, noise=False, splice="error_preserving",
                             action_repeat=10, seed=args.seed)
@@ -52,6 +58,8 @@ def main() -> None:
         return torch.stack(errors)
 
     decisions = sim.config.episode_steps // repeat
+    if args.chunks is not None:
+        decisions = min(decisions, args.chunks * CHUNK)
     first = sim.state_dict()
     with torch.no_grad():
         base = rollout(start.expand(decisions, *shape).clone())
@@ -62,20 +70,23 @@ def main() -> None:
         snapshot, n = sim.state_dict(), min(CHUNK, decisions - chunk)
         logits = start.expand(n, *shape).clone().requires_grad_(True)
         optimizer = torch.optim.Adam([logits], lr=0.3)
-        best = (float("inf"), logits.detach().clone())
+        best, bests = (float("inf"), logits.detach().clone()), []
         for _ in range(args.iters):
             sim.load_state_dict(snapshot)
             loss = rollout(logits).mean()
             if float(loss.detach()) < best[0]:
                 best = (float(loss.detach()), logits.detach().clone())
+            bests.append(best[0])  # bests[s]: the best loss after s Adam steps
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
         sim.load_state_dict(snapshot)
         with torch.no_grad():
             kept.append(rollout(best[1]))
+        marks = sorted({m for m in (0, *MILESTONES) if m < len(bests)} | {len(bests) - 1})
+        trace = ", ".join(f"{m}: {bests[m]:.3f}" for m in marks)
         print(f"chunk {chunk // CHUNK}: {float(kept[-1].mean()):.3f} m/s "
-              f"({time.time() - t0:.0f} s)", flush=True)
+              f"(best loss after Adam steps {trace}; {time.time() - t0:.0f} s)", flush=True)
     print(f"optimised velocity error {float(torch.cat(kept).mean()):.4f} m/s")
 
 
