@@ -18,12 +18,5 @@ def scenarios_registered():
 
 
 @pytest.fixture(scope="module", autouse=True)
-def single_thread():
-    """Small batches gain nothing from intra-op threads, and on a shared 2-core machine
-    oversubscribed OpenMP threads slow every op down by an order of magnitude."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+def simulator_tests_on_one_thread(single_thread):
+    """Every simulator test runs on one intra-op thread (``single_thread``)."""
