@@ -43,12 +43,12 @@ def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: i
     window, also written to ``run_dir/warm_start.csv`` (with the penalty per step, also
     where it is not trained on, if the env has one)."""
     needs = ["advance", "detach"] + (["proximity_penalty"] if clearance else [])
-    missing = [name for name in needs if not hasattr(env, name)]
+    missing = [f"{name}()" for name in needs if not hasattr(env, name)]
     if missing:
         named = [f"{name}()" for name in needs]
         raise ClaeError(f"warm start needs an env with {', '.join(named[:-1])} and "
                         f"{named[-1]} (gradients through the simulator); "
-                        f"{type(env).__name__} has no {'(), '.join(missing)}()")
+                        f"{type(env).__name__} has no {', '.join(missing)}")
     if window < 1:
         raise ClaeError(f"warm_start_window must be >= 1, got {window}")
     if clearance < 0 or (clearance and margin <= 0):

@@ -14,13 +14,12 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "runs" / "velocity_warm_start.toml"
 
 
-@pytest.mark.parametrize(("name", "behavior", "clearance"),
-                         [("velocity", "velocity", 0.0), ("formation", "formation", 10.0)])
-def test_the_example_run_files_reuse_the_shipped_sae_and_warm_start(name, behavior, clearance):
-    cfg = load_run_config(ROOT / "examples" / "runs" / f"{name}_warm_start.toml")
+@pytest.mark.parametrize(("behavior", "clearance"), [("velocity", 0.0), ("formation", 10.0)])
+def test_the_example_run_files_reuse_the_shipped_sae_and_warm_start(behavior, clearance):
+    cfg = load_run_config(ROOT / "examples" / "runs" / f"{behavior}_warm_start.toml")
     assert (cfg.steer.warm_start_episodes, cfg.steer.warm_start_window) == (4, 5)
     assert cfg.steer.behavior == behavior and cfg.steer.warm_start_clearance == clearance
-    run_dir = ROOT / "runs" / f"{name}_warm_start"  # the default out: paths start there
+    run_dir = ROOT / "runs" / f"{behavior}_warm_start"  # the default out: paths start there
     shipped = ROOT / "clae_sdk" / "artifacts" / behavior / "clae"
     assert (run_dir / cfg.sae.path).resolve() == shipped / "sae"
     assert (run_dir / cfg.probe.path).resolve() == shipped / "probe.json"

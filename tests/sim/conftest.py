@@ -15,8 +15,3 @@ def scenarios_registered():
 
         plugins.register_plugin(clae_scenarios, name="scenarios")
     yield
-
-
-@pytest.fixture(scope="module", autouse=True)
-def simulator_tests_on_one_thread(single_thread):
-    """Every simulator test runs on one intra-op thread (``single_thread``)."""

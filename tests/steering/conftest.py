@@ -7,11 +7,6 @@ from clae_sdk.plugins import get_registry
 from clae_sdk.policies.loading import load_policy_spec
 
 
-@pytest.fixture(scope="module", autouse=True)
-def steering_tests_on_one_thread(single_thread):
-    """Every steering test runs on one intra-op thread (``single_thread``)."""
-
-
 @pytest.fixture(scope="session")
 def policy():
     return load_policy_spec("base")
