@@ -122,7 +122,8 @@ MINIMUM = {
               "num_steps": 1, "lr": 0.0, "num_minibatches": 1, "update_epochs": 1,
               "hidden": 1, "checkpoint_every": 1, "reward_scale": 0.0, "action_repeat": 1,
               "warm_start_episodes": 0, "warm_start_window": 1, "warm_start_lr": 0.0,
-              "warm_start_clearance": 0.0, "warm_start_margin": 0.001},
+              "warm_start_clearance": 0.0, "warm_start_margin": 0.001,
+              "warm_start_lookahead": 0.0},
     "eval": {"episodes": 1, "batch": 1, "num_drones": 1, "episode_seconds": 0.01,
              "ridge": 0.0, "sweep_episodes": 1},
 }

@@ -247,10 +247,11 @@ class Simulator:
         self.obs = observation(self.batch, self.ctx, self._noise.draw())
         return self.obs
 
-    def proximity_penalty(self, margin: float) -> torch.Tensor:
+    def proximity_penalty(self, margin: float, lookahead: float = 0.0) -> torch.Tensor:
         """[E, N] smooth penalty of every gap to a teammate or an obstacle under ``margin``
-        metres (:mod:`clae_sdk.sim.clearance`; differentiable, for warm starts)."""
-        return proximity_penalty(self.batch, self.ctx.arm, self.ctx.eye, margin).T
+        metres, ``lookahead`` seconds ahead (:mod:`clae_sdk.sim.clearance`; differentiable,
+        for warm starts)."""
+        return proximity_penalty(self.batch, self.ctx.arm, self.ctx.eye, margin, lookahead).T
 
     def outcomes(self) -> Outcomes:
         """Goal distance, collision-free and success of the current episodes."""

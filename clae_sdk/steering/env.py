@@ -276,10 +276,10 @@ class BehaviorEnv:
         """Cut the autograd graph of :meth:`advance` here (the simulator's state)."""
         self.sim.detach()
 
-    def proximity_penalty(self, margin: float) -> torch.Tensor:
+    def proximity_penalty(self, margin: float, lookahead: float = 0.0) -> torch.Tensor:
         """``[A]`` the simulator's :meth:`~clae_sdk.sim.core.Simulator.proximity_penalty`
         of the current state (with gradients, as :meth:`advance` leaves it)."""
-        return self.sim.proximity_penalty(margin).reshape(self.num_agents)
+        return self.sim.proximity_penalty(margin, lookahead).reshape(self.num_agents)
 
     # ------------------------------------------------------------------- pieces
     def steer_step(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:

@@ -109,6 +109,9 @@ class PPOConfig:
     """weight of the proximity penalty in the warm start's loss (0: none)"""
     warm_start_margin: float = 0.15
     """gap to a teammate or an obstacle (m) under which the proximity penalty starts"""
+    warm_start_lookahead: float = 0.0
+    """seconds ahead the proximity penalty reads the gaps (the drones moved on by their
+    velocity; 0: the gaps as they are)"""
     seed: int = 0
     """seed of torch's RNG and of the first ``env.reset``"""
     device: str = "cpu"
@@ -227,7 +230,8 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
         if cfg.warm_start_episodes > 0:
             warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
                        cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,
-                       progress, cfg.warm_start_clearance, cfg.warm_start_margin)
+                       progress, cfg.warm_start_clearance, cfg.warm_start_margin,
+                       cfg.warm_start_lookahead)
         next_obs = env.reset(seed=cfg.seed)
         ep_return = torch.zeros(agents, device=device)
     next_obs = next_obs.to(device, torch.float32)

@@ -9,10 +9,11 @@ cut the graph (:meth:`~clae_sdk.steering.env.BehaviorEnv.detach`) and go on, for
 ``warm_start_episodes`` episodes. The collision terms of the reward are counts and carry
 no gradient, so the loss can add one the gradient does see before a crash:
 ``warm_start_clearance`` times the env's proximity penalty (every gap to a teammate or an
-obstacle under ``warm_start_margin`` metres, :mod:`clae_sdk.sim.clearance`) after each
-step. The warm start learns the task term (and keeps its distances), and PPO, which
-follows from the warm-started actor, learns the rest (and the spread of the action
-distribution). The observations are inputs, as in PPO, and are not differentiated.
+obstacle under ``warm_start_margin`` metres, ``warm_start_lookahead`` seconds ahead,
+:mod:`clae_sdk.sim.clearance`) after each step. The warm start learns the task term (and
+keeps its distances), and PPO, which follows from the warm-started actor, learns the rest
+(and the spread of the action distribution). The observations are inputs, as in PPO, and
+are not differentiated.
 """
 
 from __future__ import annotations
@@ -36,12 +37,13 @@ COLUMNS = ("window", "episodes", "reward", "proximity", "grad_norm")
 def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: int,
                lr: float, max_grad_norm: float, seed: int = 0, norm_obs: bool = True,
                run_dir: str | Path | None = None, progress: bool = True,
-               clearance: float = 0.0, margin: float = 0.15) -> list[dict[str, float]]:
+               clearance: float = 0.0, margin: float = 0.15, lookahead: float = 0.0
+               ) -> list[dict[str, float]]:
     """Train ``model``'s deterministic action on the summed rewards of ``window``-step
     windows for ``episodes`` episodes, less ``clearance`` times the env's proximity
-    penalty under ``margin`` metres after each step (module doc); returns one row per
-    window, also written to ``run_dir/warm_start.csv`` (with the penalty per step, also
-    where it is not trained on, if the env has one)."""
+    penalty under ``margin`` metres, ``lookahead`` seconds ahead, after each step (module
+    doc); returns one row per window, also written to ``run_dir/warm_start.csv`` (with the
+    penalty per step, also where it is not trained on, if the env has one)."""
     needs = ["advance", "detach"] + (["proximity_penalty"] if clearance else [])
     missing = [f"{name}()" for name in needs if not hasattr(env, name)]
     if missing:
@@ -51,9 +53,10 @@ def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: i
                         f"{type(env).__name__} has no {', '.join(missing)}")
     if window < 1:
         raise ClaeError(f"warm_start_window must be >= 1, got {window}")
-    if clearance < 0 or (clearance and margin <= 0):
-        raise ClaeError(f"warm_start_clearance must be >= 0 and warm_start_margin > 0 m, "
-                        f"got {clearance} and {margin}")
+    if clearance < 0 or (clearance and margin <= 0) or lookahead < 0:
+        raise ClaeError(f"warm_start_clearance must be >= 0, warm_start_margin > 0 m and "
+                        f"warm_start_lookahead >= 0 s, got {clearance}, {margin} and "
+                        f"{lookahead}")
     watch = hasattr(env, "proximity_penalty") and margin > 0
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     rows: list[dict[str, float]] = []
@@ -70,10 +73,10 @@ def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: i
                 obs, reward, done = env.advance(dist.to_action(dist.deterministic()))[:3]
                 total = total + reward.mean()
                 if clearance:
-                    near = near + env.proximity_penalty(margin).mean()
+                    near = near + env.proximity_penalty(margin, lookahead).mean()
                 elif watch:  # recorded, not trained on
                     with torch.no_grad():
-                        near = near + env.proximity_penalty(margin).mean()
+                        near = near + env.proximity_penalty(margin, lookahead).mean()
                 finished = float(done.float().mean())
                 done_episodes += finished
                 bar.advance(task, finished)

@@ -24,11 +24,16 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
-    assert (first.sae.d_sae, first.probe.k, first.steer.total_steps) == (120, 8, 1_500_000)
+    assert (first.sae.d_sae, first.probe.k) == (120, 8)
+    # velocity: a 4-episode warm start and one PPO update; formation, stealth: PPO only
+    budget = (4, 8192) if behavior == "velocity" else (0, 1_500_000)
+    assert (first.steer.warm_start_episodes, first.steer.total_steps) == budget
     assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
+    trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
+    assert len({(c.steer.warm_start_episodes, c.steer.total_steps) for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
     assert not any(tmp_path.iterdir())

@@ -41,6 +41,23 @@ def test_its_gradient_pushes_the_drones_apart():
     assert torch.isfinite(pos.grad).all()
 
 
+def test_lookahead_reads_the_gaps_of_the_drones_moved_on_by_their_velocity():
+    sim = Simulator(1, 2, "o_random", noise=False, seed=0)
+    arm = sim.params.arm
+    pos = torch.tensor([[0.0, 0.0, 1.0], [2 * arm + 0.3, 0.0, 1.0]])  # far apart now
+    closing = torch.tensor([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])  # 2 m/s towards each other
+    sim = _sim_with(pos)
+    sim.set_state(vel=closing.unsqueeze(0))
+    assert torch.equal(sim.proximity_penalty(MARGIN), torch.zeros(1, 2))
+    # 0.1 s ahead the gap is 0.3 - 0.2 = 0.1: at the margin; 0.125 s ahead 0.05: (0.5)^2
+    assert torch.allclose(sim.proximity_penalty(MARGIN, 0.1), torch.zeros(1, 2), atol=1e-6)
+    assert torch.allclose(sim.proximity_penalty(MARGIN, 0.125), torch.tensor([[0.25, 0.25]]))
+    sim.set_state(vel=torch.tensor([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]).unsqueeze(0))
+    assert torch.equal(sim.proximity_penalty(MARGIN, 0.125), torch.zeros(1, 2))  # alongside
+    with pytest.raises(ValueError, match="lookahead must be >= 0"):
+        sim.proximity_penalty(MARGIN, -0.1)
+
+
 def test_margin_must_be_positive():
     with pytest.raises(ValueError, match="margin must be > 0"):
         Simulator(1, 2, "o_random", noise=False, seed=0).proximity_penalty(0.0)

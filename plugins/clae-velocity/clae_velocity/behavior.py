@@ -8,7 +8,7 @@ from typing import Any
 
 import torch
 
-from clae_sdk.interfaces import Behavior
+from clae_sdk.interfaces import Behavior, GoalShare, start_distance
 from clae_velocity.cbf import CBFConfig
 from clae_velocity.reference import ReferenceConfig, ReferencePlan, plan_world, reference_velocity
 from clae_velocity.tracking import VelocityTracking
@@ -16,9 +16,12 @@ from clae_velocity.tracking import VelocityTracking
 
 @dataclass(frozen=True)
 class VelocityConfig:
-    """Settings of the behavior: tracking weight, reference drawing, CBF filter, seed."""
+    """Settings of the behavior: reward weights, reference drawing, CBF filter, seed."""
 
     w_track: float = 2.0
+    """weight of the tracking term -|v - v*|_1"""
+    w_goal: float = 0.0
+    """weight of the goal term -|g - p| / |g0 - p0| (0, the default: tracking only)"""
     seed: int = 0
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     cbf: CBFConfig = field(default_factory=CBFConfig)
@@ -26,13 +29,15 @@ class VelocityConfig:
 
 @dataclass
 class VelocityContext:
-    """Per-episode task context, batch-first over envs: the reference ``plan`` [E, N] and
-    the settings to turn it into ``v*``. ``v*`` is computed once per simulator state and
-    cached (keyed on the state's underlying batch object and its tick)."""
+    """Per-episode task context, batch-first over envs: the reference ``plan`` [E, N],
+    the settings to turn it into ``v*`` and ``start_distance`` [E, N] (for the goal term).
+    ``v*`` is computed once per simulator state and cached (keyed on the state's
+    underlying batch object and its tick)."""
 
     plan: ReferencePlan
     reference: ReferenceConfig
     cbf: CBFConfig
+    start_distance: torch.Tensor
     _cache: tuple[Any, torch.Tensor, torch.Tensor] | None = field(
         default=None, init=False, repr=False, compare=False)
 
@@ -47,18 +52,22 @@ class VelocityContext:
         self._cache = (key, tick.clone(), value)
         return value
 
-    def replace_envs(self, env_ids: torch.Tensor, fresh: ReferencePlan) -> VelocityContext:
-        """A context whose envs ``env_ids`` take the plan ``fresh`` (batch ``len(env_ids)``)."""
+    def replace_envs(self, env_ids: torch.Tensor, fresh: ReferencePlan,
+                     start: torch.Tensor) -> VelocityContext:
+        """A context whose envs ``env_ids`` take the plan ``fresh`` and start distances
+        ``start`` (batch ``len(env_ids)``)."""
         ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.plan.speed.device)
 
         def put(old: torch.Tensor, new: torch.Tensor) -> torch.Tensor:
             return old.index_copy(0, ids, new.to(old.device, old.dtype))
 
-        return VelocityContext(self.plan.map(put, fresh), self.reference, self.cbf)
+        return VelocityContext(self.plan.map(put, fresh), self.reference, self.cbf,
+                               put(self.start_distance, start))
 
 
 class VelocityBehavior(Behavior):
-    """Track ``v*``: task reward ``-w_track |v - v*|_1``; head ``[v - v*, p, g]`` [E, N, 9]."""
+    """Track ``v*``: task reward ``-w_track |v - v*|_1`` (``- w_goal |g - p| / |g0 - p0|``
+    where ``w_goal`` is set); head ``[v - v*, p, g]`` [E, N, 9]."""
 
     name = "velocity"
     scenario = "o_random"
@@ -68,6 +77,7 @@ class VelocityBehavior(Behavior):
     def __init__(self, config: VelocityConfig | None = None):
         self.config = config or VelocityConfig()
         self.tracking = VelocityTracking()
+        self.goal = GoalShare()
         self.generator = torch.Generator().manual_seed(self.config.seed)
 
     def seed(self, seed: int) -> None:
@@ -78,16 +88,17 @@ class VelocityBehavior(Behavior):
               ) -> VelocityContext:
         """References of every env from ``world`` (starts, goals, cylinders)."""
         reference = plan_world(world, self.config.reference, generator or self.generator)
-        return VelocityContext(reference, self.config.reference, self.config.cbf)
+        start = start_distance(world).to(reference.speed.device)
+        return VelocityContext(reference, self.config.reference, self.config.cbf, start)
 
     def reset_envs(self, state: Any, world: Any, context: VelocityContext,
                    env_ids: Sequence[int] | torch.Tensor,
                    generator: torch.Generator | None = None) -> VelocityContext:
         """New references for the envs ``env_ids`` of the (full) ``world``; others kept."""
         ids = torch.as_tensor(env_ids, dtype=torch.long, device=world.starts.device)
-        sub = plan_world(_subworld(world, ids), self.config.reference,
-                         generator or self.generator)
-        return context.replace_envs(ids, sub)
+        part = _subworld(world, ids)
+        sub = plan_world(part, self.config.reference, generator or self.generator)
+        return context.replace_envs(ids, sub, start_distance(part))
 
     def reference_velocity(self, state: Any, context: VelocityContext) -> torch.Tensor:
         """[E, N, 3] ``v*`` (cached per simulator tick)."""
@@ -100,8 +111,11 @@ class VelocityBehavior(Behavior):
 
     def task_reward(self, state: Any, context: VelocityContext
                     ) -> list[tuple[float, torch.Tensor]]:
-        """``[(w_track, -|v - v*|_1)]``."""
-        return [(self.config.w_track, self.tracking.compute(state, context))]
+        """``[(w_track, -|v - v*|_1)]``, and ``(w_goal, goal share)`` where ``w_goal`` is set."""
+        terms = [(self.config.w_track, self.tracking.compute(state, context))]
+        if self.config.w_goal:
+            terms.append((self.config.w_goal, self.goal.compute(state, context)))
+        return terms
 
     def record_columns(self, state: Any, context: VelocityContext) -> dict[str, torch.Tensor]:
         """The per-step columns :meth:`metrics` and the probe metrics read."""

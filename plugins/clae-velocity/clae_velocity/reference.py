@@ -10,7 +10,10 @@ duration set by a nominal speed drawn per robot from ``speed_range`` and capped 
 ``max_duration`` (a long path is flown faster so that every trajectory ends in time).
 
 At every step the nominal command is ``u_ref = v_ref(t) + k_p (p_ref(t) - p)`` and the
-reference velocity is ``v* = CBF(u_ref)`` (see :mod:`clae_velocity.cbf`).
+reference velocity is ``v* = CBF(u_ref)`` (see :mod:`clae_velocity.cbf`). Once a
+trajectory has ended the reference holds its end, the goal: ``u_ref = k_hold (g - p)``
+(``v_ref`` is 0 there), so that a robot that is not yet there is asked to arrive rather
+than to stand still.
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ class ReferenceConfig:
     The default 0 makes ``v*`` the velocity *profile* ``v_ref(t)`` (CBF-filtered): a robot
     that fell behind or ran ahead is asked for the profile's velocity, not for a catch-up
     velocity that grows with its position error (with k_p = 1/s the base policy's error
-    was 0.39 m/s instead of 0.24, most of it from that feedback term). Waypoints stay
+    was 0.39 m/s instead of 0.24, most of it from that feedback term). After the
+    trajectory's end ``hold_gain`` (k_hold, 1/s) pulls ``v*`` to the goal instead (with
+    0 a robot short of its goal would be asked to hover where it is). Waypoints stay
     within ``lateral_fraction`` (at most ``lateral_max``) of the straight line.
     """
 
@@ -49,6 +54,7 @@ class ReferenceConfig:
     clearance_goal: float = 0.25  # m from the cylinder surfaces
     clearance_samples: int = 32
     position_gain: float = 0.0
+    hold_gain: float = 1.0
 
 
 @dataclass
@@ -70,12 +76,15 @@ class ReferencePlan:
                              fn(self.waypoints, *(o.waypoints for o in others)),
                              fn(self.speed, *(o.speed for o in others)))
 
-    def command(self, time: torch.Tensor, pos: torch.Tensor, position_gain: float
-                ) -> torch.Tensor:
-        """[E, N, 3] ``v_ref(t) + k_p (p_ref(t) - p)`` at env times ``time`` [E]."""
+    def command(self, time: torch.Tensor, pos: torch.Tensor, position_gain: float,
+                hold_gain: float = 0.0) -> torch.Tensor:
+        """[E, N, 3] ``v_ref(t) + k (p_ref(t) - p)`` at env times ``time`` [E], with
+        ``k = position_gain`` while the trajectory runs and ``hold_gain`` after its end."""
         t = time[:, None].expand(pos.shape[:2]).to(self.trajectory.knot_times.dtype)
         p_ref, v_ref = self.trajectory.derivatives(t, (0, 1))
-        return v_ref + position_gain * (p_ref - pos)
+        ended = t >= self.trajectory.end_time
+        gain = torch.where(ended, hold_gain, position_gain).to(pos.dtype)[..., None]
+        return v_ref + gain * (p_ref - pos)
 
 
 def candidate_waypoints(starts: torch.Tensor, goals: torch.Tensor, cfg: ReferenceConfig,
@@ -167,7 +176,8 @@ def plan_world(world: Any, cfg: ReferenceConfig, generator: torch.Generator) -> 
 
 def reference_velocity(reference: ReferencePlan, state: Any, cfg: ReferenceConfig,
                        cbf: CBFConfig) -> torch.Tensor:
-    """[E, N, 3] ``v* = CBF(v_ref(t) + k_p (p_ref(t) - p))`` for a simulator state."""
+    """[E, N, 3] ``v* = CBF(v_ref(t) + k (p_ref(t) - p))`` for a simulator state (``k``:
+    ``position_gain`` while the trajectory runs, ``hold_gain`` after it)."""
     pos, obstacles = state.pos.contiguous(), state.obstacles.contiguous()
-    u_ref = reference.command(state.time, pos, cfg.position_gain)
+    u_ref = reference.command(state.time, pos, cfg.position_gain, cfg.hold_gain)
     return safety_filter(u_ref, pos, obstacles, state.obstacle_radius, cbf)

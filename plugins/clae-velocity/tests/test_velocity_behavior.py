@@ -2,7 +2,7 @@
 
 import pytest
 import torch
-from clae_velocity import VelocityBehavior, VelocityTracking
+from clae_velocity import VelocityBehavior, VelocityConfig, VelocityTracking
 from clae_velocity.cbf import constraints
 
 from clae_sdk.plugins import get_registry
@@ -132,3 +132,25 @@ def test_reset_is_reproducible_and_reset_envs_replaces_only_those_envs():
     assert torch.allclose(mixed.plan.waypoints[1, :, 0], sim.world.starts[1])
     assert torch.allclose(mixed.plan.waypoints[1, :, -1], sim.world.goals[1])
     assert not torch.allclose(mixed.plan.waypoints[1], first.plan.waypoints[1])
+    start = (sim.world.goals - sim.world.starts).norm(dim=-1)
+    assert torch.allclose(mixed.start_distance, start)
+    assert not torch.allclose(first.start_distance[1], start[1])  # env 1 has a new start
+    assert torch.equal(mixed.start_distance[0], first.start_distance[0])
+
+
+def test_goal_term_is_the_share_of_the_start_distance_left_and_off_by_default():
+    sim = Simulator(2, 8, "o_random", noise=False, seed=3)
+    assert len(VelocityBehavior().task_reward(sim.state, VelocityBehavior().reset(
+        sim.state, sim.world))) == 1  # tracking only
+    behavior = VelocityBehavior(VelocityConfig(w_goal=0.5))
+    context = behavior.reset(sim.state, sim.world)
+    for _ in range(50):
+        sim.step(torch.full((2, 8, 4), 0.3))
+    state = sim.state
+    (_, track), (weight, goal) = behavior.task_reward(state, context)
+    assert torch.equal(track, VelocityBehavior().task_reward(state, context)[0][1])
+    # by hand: the distance left over the distance at the start
+    start = (sim.world.goals - sim.world.starts).norm(dim=-1)
+    left = (state.goals - state.pos).norm(dim=-1)
+    assert weight == 0.5 and torch.allclose(goal, -left / start)
+    assert (goal < 0).all()

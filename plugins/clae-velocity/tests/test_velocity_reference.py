@@ -88,8 +88,21 @@ def test_command_is_reference_velocity_plus_position_feedback(world):
     time = torch.full((6,), 2.5)
     t = time[:, None].expand(6, 8)
     p_ref, v_ref = plan.trajectory.position(t), plan.trajectory.velocity(t)
-    pos = p_ref + torch.tensor([0.2, -0.1, 0.05])
-    u = plan.command(time, pos, 1.5)
-    assert torch.allclose(u, v_ref - 1.5 * torch.tensor([0.2, -0.1, 0.05]), atol=1e-6)
+    offset = torch.tensor([0.2, -0.1, 0.05])
+    pos = p_ref + offset
+    running = t < plan.trajectory.end_time
+    assert running.any() and (~running).any()  # both kinds at 2.5 s
+    u = plan.command(time, pos, 1.5, 0.7)
+    gain = torch.where(running, 1.5, 0.7)[..., None]
+    assert torch.allclose(u, v_ref - gain * offset, atol=1e-6)
     assert torch.allclose(plan.command(torch.zeros(6), world.starts, 1.0), torch.zeros(()),
                           atol=1e-5)  # at rest on the reference at the start
+
+
+def test_after_the_end_the_command_pulls_to_the_goal(world):
+    plan = _plan(world, 1)
+    late = torch.full((6,), 14.0)  # every trajectory ends within max_duration = 11 s
+    pos = world.goals + torch.tensor([0.3, 0.0, -0.2])
+    assert torch.allclose(plan.command(late, pos, 0.0, 1.0),
+                          torch.tensor([-0.3, 0.0, 0.2]).expand(6, 8, 3), atol=1e-5)
+    assert torch.allclose(plan.command(late, pos, 0.0, 0.0), torch.zeros(()), atol=1e-6)
