@@ -87,5 +87,7 @@ class DifferentiableEnv(Protocol):
 
     def proximity_penalty(self, margin: float) -> torch.Tensor:
         """``[A]`` a smooth penalty of how close each agent is to a contact (0 with every
-        gap at least ``margin``), with its graph; needed only with a clearance weight."""
+        gap at least ``margin``), with its graph; needed only with a clearance weight. With
+        a ``warm_start_lookahead`` it is called as ``proximity_penalty(margin, lookahead)``
+        (seconds ahead), as :class:`~clae_sdk.steering.env.BehaviorEnv` offers."""
         ...

@@ -73,10 +73,10 @@ def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: i
                 obs, reward, done = env.advance(dist.to_action(dist.deterministic()))[:3]
                 total = total + reward.mean()
                 if clearance:
-                    near = near + env.proximity_penalty(margin, lookahead).mean()
+                    near = near + _proximity(env, margin, lookahead)
                 elif watch:  # recorded, not trained on
                     with torch.no_grad():
-                        near = near + env.proximity_penalty(margin, lookahead).mean()
+                        near = near + _proximity(env, margin, lookahead)
                 finished = float(done.float().mean())
                 done_episodes += finished
                 bar.advance(task, finished)
@@ -97,3 +97,10 @@ def warm_start(env: DifferentiableEnv, model: PPOModel, episodes: int, window: i
     if run_dir is not None:
         write_scalars(Path(run_dir) / WARM_START_FILE, rows, COLUMNS)
     return rows
+
+
+def _proximity(env: DifferentiableEnv, margin: float, lookahead: float) -> torch.Tensor:
+    """The env's mean proximity penalty (an env without a lookahead is asked without one)."""
+    if lookahead:
+        return env.proximity_penalty(margin, lookahead).mean()
+    return env.proximity_penalty(margin).mean()

@@ -45,7 +45,8 @@ def test_a_run_writes_every_documented_file(tiny_run, capsys):
     assert json.loads((run / "sae/cfg.json").read_text())["d_sae"] == 16
     selected = json.loads((run / "probe.json").read_text())["selected"]
     record = json.loads((run / "steer/steer_config.json").read_text())
-    assert record["latents"] == selected and record["task_weights"] == {"w_track": 2.0}
+    assert record["latents"] == selected
+    assert record["task_weights"] == {"w_track": 2.0, "w_goal": 0.0}
     assert len(selected) == 3 and record["sae"] == str((run / "sae").resolve())
     results = load_results([run / "eval"])
     assert [r["method"] for r in results] == ["base", "fixed-scalar", "linear-probe", "clae"]
@@ -91,7 +92,7 @@ def test_a_run_saved_before_a_new_field_resumes_with_the_field_at_its_default(ti
     config = old / "config.toml"
     lines = config.read_text().splitlines(keepends=True)
     kept = [line for line in lines if not line.startswith("warm_start_")]
-    assert len(kept) == len(lines) - 5  # as written before the warm start existed
+    assert len(kept) == len(lines) - 6  # as written before the warm start existed
     config.write_text("".join(kept))
     assert main(["run", str(path), "--out", str(old), "--resume"]) == 0
     assert set(last_statuses(old).values()) == {"skipped"}

@@ -47,7 +47,8 @@ def test_print_config_takes_the_out_option_and_quick(tmp_path, capsys):
     assert parsed["sae"]["d_sae"] == 16 and parsed["eval"]["alpha"] == 0.5
     assert parsed["eval"]["methods"] == ["base", "clae", "fixed-scalar", "linear-probe"]
     quick = tomllib.loads(print_config(capsys, _shipped("clae"), "--quick"))
-    assert quick["steer"]["total_steps"] == 150  # 1.5M / 10,000 (at least one 8 x 2 x 8 batch)
+    # 8192 / 10,000, raised to one 8 x 2 x 8 batch; the warm start capped at one episode
+    assert quick["steer"]["total_steps"] == 128 and quick["steer"]["warm_start_episodes"] == 1
     assert quick["collect"]["steps"] == 20 and quick["eval"]["episodes"] == 1
     assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 8  # sizes kept
 
@@ -63,7 +64,7 @@ def test_set_overrides_fields_of_the_file_and_is_checked_like_it(tmp_path, capsy
     assert parsed["eval"]["alpha"] == 0.25 and parsed["run"]["seed"] == 7
     assert parsed["steer"]["num_envs"] == 2  # the file's other values stay
     cfg = load_run_config(path, overrides=["steer.w_track=3"])  # a behavior's task weight
-    assert cfg.steer.task_weights == {"w_track": 3.0}
+    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0}
     for override, needle in [("steer.nope=1", "steer.nope: unknown field; accepted: behavior"),
                              ("steer.total_steps=many", "steer.total_steps"),
                              ("steer", "expected SECTION.FIELD=VALUE"),
@@ -98,7 +99,7 @@ def test_task_weights_reach_the_behavior(tmp_path):
     path = tmp_path / "w.toml"
     path.write_text("[steer]\nw_track = 3\n")
     cfg = load_run_config(path)
-    assert cfg.steer.task_weights == {"w_track": 3.0}
+    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0}
     behavior = RunContext(cfg).behavior
     registered = get_registry().get("behaviors", "velocity")
     assert behavior.config.w_track == 3.0 and registered.config.w_track == 2.0

@@ -27,14 +27,15 @@ class DifferentiableTargetEnv(TargetEnv):
 
 class WalledTargetEnv(DifferentiableTargetEnv):
     """The toy env with a "wall" at 0.6 of the first action's range: its proximity
-    penalty grows as the last action passes ``0.6 - margin`` there."""
+    penalty grows as the last action passes ``0.6 - margin`` there (``0.6 - margin -
+    lookahead`` when read ahead: the toy's stand-in for a drone moving on)."""
 
     def step(self, actions):
         self.unit = (actions - self.action_low) / (self.action_high - self.action_low)
         return super().step(actions)
 
-    def proximity_penalty(self, margin):
-        return ((self.unit[:, 0] - (0.6 - margin)).clamp_min(0) / margin).square()
+    def proximity_penalty(self, margin, lookahead=0.0):
+        return ((self.unit[:, 0] + lookahead - (0.6 - margin)).clamp_min(0) / margin).square()
 
 
 def _velocity_env(num_envs=2, seconds=1.0):
@@ -122,12 +123,12 @@ def test_warm_start_needs_a_differentiable_env():
 
 
 def test_the_clearance_term_keeps_the_warm_started_action_off_the_wall(tmp_path):
-    def warm(clearance):
+    def warm(clearance, lookahead=0.0):
         env = WalledTargetEnv(num_agents=64, horizon=4)
         torch.manual_seed(0)
         model = ActorCritic(env.obs_dim, env.action_low, env.action_high)
         rows = warm_start(env, model, 30, 4, 3e-2, 0.5, run_dir=tmp_path, progress=False,
-                          clearance=clearance, margin=0.1)
+                          clearance=clearance, margin=0.1, lookahead=lookahead)
         obs = env.reset(seed=9)
         unit = (model.act(obs) - env.action_low) / (env.action_high - env.action_low)
         beyond = env.target[:, 0] > 0.8  # targets behind the wall
@@ -139,6 +140,8 @@ def test_the_clearance_term_keeps_the_warm_started_action_off_the_wall(tmp_path)
     # the penalty is recorded either way: the plain warm start ends deep in it
     assert plain_rows[-1]["proximity"] > 1.0 > 0.1 > rows[-1]["proximity"]
     assert "proximity" in (tmp_path / WARM_START_FILE).read_text().splitlines()[0]
+    ahead, _ = warm(5.0, lookahead=0.1)  # the penalty read ahead keeps it further off
+    assert ahead < kept - 0.05 and ahead < 0.42  # the wall read 0.1 ahead: from 0.4 on
 
 
 def test_warm_start_raises_the_velocity_return_of_the_deterministic_edit():
