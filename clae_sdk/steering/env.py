@@ -278,7 +278,8 @@ class BehaviorEnv:
 
     def proximity_penalty(self, margin: float, lookahead: float = 0.0) -> torch.Tensor:
         """``[A]`` the simulator's :meth:`~clae_sdk.sim.core.Simulator.proximity_penalty`
-        of the current state (with gradients, as :meth:`advance` leaves it)."""
+        of the current state, ``lookahead`` seconds ahead (with gradients, as
+        :meth:`advance` leaves it)."""
         return self.sim.proximity_penalty(margin, lookahead).reshape(self.num_agents)
 
     # ------------------------------------------------------------------- pieces

@@ -77,7 +77,7 @@ class ReferencePlan:
                              fn(self.speed, *(o.speed for o in others)))
 
     def command(self, time: torch.Tensor, pos: torch.Tensor, position_gain: float,
-                hold_gain: float = 0.0) -> torch.Tensor:
+                hold_gain: float) -> torch.Tensor:
         """[E, N, 3] ``v_ref(t) + k (p_ref(t) - p)`` at env times ``time`` [E], with
         ``k = position_gain`` while the trajectory runs and ``hold_gain`` after its end."""
         t = time[:, None].expand(pos.shape[:2]).to(self.trajectory.knot_times.dtype)

@@ -95,7 +95,7 @@ def test_command_is_reference_velocity_plus_position_feedback(world):
     u = plan.command(time, pos, 1.5, 0.7)
     gain = torch.where(running, 1.5, 0.7)[..., None]
     assert torch.allclose(u, v_ref - gain * offset, atol=1e-6)
-    assert torch.allclose(plan.command(torch.zeros(6), world.starts, 1.0), torch.zeros(()),
+    assert torch.allclose(plan.command(torch.zeros(6), world.starts, 1.0, 1.0), torch.zeros(()),
                           atol=1e-5)  # at rest on the reference at the start
 
 
