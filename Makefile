@@ -21,8 +21,9 @@ demo: $(STAMP)
 	$(VENV)/bin/clae plugins
 	$(VENV)/bin/clae demo velocity --out demo_out/velocity
 
+# two workers, one per core; a test file's tests stay together (its fixtures are made once)
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -46,4 +46,4 @@ def probe(
                            splits, combine=combine)
     result.save(out)
     top = ", ".join(f"{j} ({result.scores[j]:.3f})" for j in result.selected)
-    Console().print(f"selected latents (score): {top}\nsaved {out}")
+    Console().print(f"selected latents (score): {top}\nsaved {out}", soft_wrap=True)

@@ -1,20 +1,27 @@
 """Helpers of the hw_bridge tests: free UDP ports (19870 and up, the bridge's from 19900,
-never reused in a session), a watchdog for every blocking cflib call, polling, closing
-cflib links."""
+never reused in a session, 1000 apart per pytest-xdist worker), the lock on cflib's scan
+ports, a watchdog for every blocking cflib call, polling, closing cflib links."""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import os
 import socket
+import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
+# each pytest-xdist worker (gw0, gw1, ...) hands out ports from its own thousand
+WORKER_OFFSET = 1000 * int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
 TEST_BASE_PORT = 19870
-_next_port = [TEST_BASE_PORT]
+_next_port = [TEST_BASE_PORT + WORKER_OFFSET]
 
 
 def udp_free(port: int) -> bool:
@@ -31,14 +38,28 @@ def udp_free(port: int) -> bool:
 
 def free_ports(n: int, at_least: int = TEST_BASE_PORT) -> int:
     """The first of ``n`` consecutive free UDP ports at or above the last one handed out
-    (and at or above ``at_least``: the bridge's tests use 19900 and up)."""
-    port = max(_next_port[0], at_least)
+    (and at or above ``at_least``: the bridge's tests use 19900 and up), in this worker's
+    thousand."""
+    port = max(_next_port[0], at_least + WORKER_OFFSET)
     while not all(udp_free(port + i) for i in range(n)):
         port += 1
         if port > 60000:
             raise RuntimeError("no free UDP ports")
     _next_port[0] = port + n
     return port
+
+
+@contextlib.contextmanager
+def scan_ports_lock() -> Iterator[None]:
+    """Hold the machine-wide lock on 19850-19859, the only ports cflib's UDP scan probes,
+    so that two test processes (pytest-xdist workers) never serve drones there at once."""
+    path = Path(tempfile.gettempdir()) / "clae-hw-scan-ports.lock"
+    with path.open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def watchdog(fn: Callable[..., Any], timeout: float, *args: Any, what: str = "") -> Any:

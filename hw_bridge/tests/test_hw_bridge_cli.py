@@ -8,7 +8,7 @@ from bridge_helpers import VELOCITY, flew, kinds, soft_swarm
 from clae_hw.cli import hw_app
 from clae_hw.commands import Stop
 from clae_hw.sitl import SoftSwarm
-from hw_helpers import udp_free, watchdog
+from hw_helpers import scan_ports_lock, udp_free, watchdog
 from typer.testing import CliRunner
 
 from clae_sdk.cli import main
@@ -25,10 +25,11 @@ def _invoke(args: list[str], timeout: float = 40.0):
 def test_scan_lists_the_software_drones() -> None:
     """``clae hw scan --address 127.0.0.1`` prints the URIs cflib's scan finds (UDP
     19850-19859; skipped when those ports are taken, e.g. by a running ``clae hw sim``)."""
-    if not all(udp_free(p) for p in SCAN_PORTS):
-        pytest.skip("UDP ports 19850-19851 are in use")
-    with SoftSwarm(2, SCAN_PORTS[0]) as drones:
-        result = _invoke(["scan", "--address", "127.0.0.1"])
+    with scan_ports_lock():
+        if not all(udp_free(p) for p in SCAN_PORTS):
+            pytest.skip("UDP ports 19850-19851 are in use")
+        with SoftSwarm(2, SCAN_PORTS[0]) as drones:
+            result = _invoke(["scan", "--address", "127.0.0.1"])
     assert result.exit_code == 0, result.output
     assert all(uri in result.output for uri in drones.uris)
 

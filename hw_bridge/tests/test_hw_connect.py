@@ -14,7 +14,7 @@ from cflib.crtp.crtpstack import CRTPPacket
 from clae_hw.appsource import FirmwareTocs
 from clae_hw.sitl import SoftSwarm
 from clae_hw.toc import PARAM_EXTENDED, PARAM_RONLY, STANDARD_LOGS, Toc, TocEntry
-from hw_helpers import close_all, udp_free, wait_until, watchdog
+from hw_helpers import close_all, scan_ports_lock, udp_free, wait_until, watchdog
 
 SCAN_PORTS = range(19850, 19852)  # cflib's UDP scan only probes 19850-19859
 
@@ -22,15 +22,16 @@ SCAN_PORTS = range(19850, 19852)  # cflib's UDP scan only probes 19850-19859
 def test_scan_finds_servers_and_not_a_silent_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """``scan_interfaces()`` lists servers on 19850-19851 (skipped when those ports are
     taken, e.g. by a running ``clae hw sim``); a silenced one does not answer the probe."""
-    if not all(udp_free(p) for p in SCAN_PORTS):
-        pytest.skip("UDP ports 19850-19851 are in use")
     monkeypatch.setenv("SCAN_ADDRESS", "127.0.0.1")
-    with SoftSwarm(len(SCAN_PORTS), SCAN_PORTS[0]) as swarm:
-        found = [uri for uri, _ in watchdog(cflib.crtp.scan_interfaces, 30.0)]
-        assert set(swarm.uris) <= set(found), found
-        swarm[1].silence()
-        found = [uri for uri, _ in watchdog(cflib.crtp.scan_interfaces, 30.0)]
-        assert swarm.uris[0] in found and swarm.uris[1] not in found
+    with scan_ports_lock():
+        if not all(udp_free(p) for p in SCAN_PORTS):
+            pytest.skip("UDP ports 19850-19851 are in use")
+        with SoftSwarm(len(SCAN_PORTS), SCAN_PORTS[0]) as swarm:
+            found = [uri for uri, _ in watchdog(cflib.crtp.scan_interfaces, 30.0)]
+            assert set(swarm.uris) <= set(found), found
+            swarm[1].silence()
+            found = [uri for uri, _ in watchdog(cflib.crtp.scan_interfaces, 30.0)]
+            assert swarm.uris[0] in found and swarm.uris[1] not in found
 
 
 def _set_and_confirm(scf: SyncCrazyflie, name: str, value: float) -> str:

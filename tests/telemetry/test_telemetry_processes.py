@@ -118,17 +118,19 @@ def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
     sub.close()
     assert [m.key for m in replayed] == [m.key for m in original]
     assert [m.payload for m in replayed] == [m.payload for m in original]
-    # At 2x speed every gap between consecutive messages is half the recorded one (1.0 at
-    # 1x). Judge by the median ratio over robot 0's 100 steps: a passing stall on a loaded
-    # machine stretches a gap or two, not the median.
-    def gaps(messages):
-        times = [m.received for m in messages if m.key.endswith("cf0/state")]
-        return [b - a for a, b in zip(times, times[1:], strict=False)]
+    # At 2x speed robot 0's replayed times are its recorded ones at half the pace: the
+    # least-squares slope of replayed against recorded receive times is 0.5 (1.0 at 1x, 0
+    # when sent in one burst). A fit over 100 steps is robust to jitter on both sides and to
+    # a passing stall that a loaded machine puts between a few of them.
+    def robot0_times(messages):
+        return [m.received for m in messages if m.key.endswith("cf0/state")]
 
-    ratios = sorted(r / o for r, o in zip(gaps(replayed), gaps(original), strict=True)
-                    if o > 0.005)
-    assert len(ratios) > 80
-    assert 0.4 < ratios[len(ratios) // 2] < 0.6, ratios[len(ratios) // 2]
+    recorded_t, replayed_t = robot0_times(original), robot0_times(replayed)
+    assert len(recorded_t) == len(replayed_t) == 100
+    mean_o, mean_r = sum(recorded_t) / 100, sum(replayed_t) / 100
+    slope = (sum((o - mean_o) * (r - mean_r) for o, r in zip(recorded_t, replayed_t, strict=True))
+             / sum((o - mean_o) ** 2 for o in recorded_t))
+    assert 0.4 < slope < 0.6, slope
     total_replayed = replayed[-1].received - replayed[0].received
     total_original = original[-1].received - original[0].received
     assert total_replayed < 0.8 * total_original  # a 1x replay would take as long

@@ -449,10 +449,10 @@ class SoftCrazyflie:
                 return
         if isinstance(command, Arm):
             self.armed = command.arm
-            if port == Port.SUPERVISOR:
-                self._send(Port.SUPERVISOR, channel,
-                           bytes((SUPERVISOR_REPLY | data[0], 1, int(self.armed))))
+        self.stats[type(command).__name__] += 1
+        self.model.on_command(command)  # before the reply: what is confirmed has happened
+        if isinstance(command, Arm) and port == Port.SUPERVISOR:
+            self._send(Port.SUPERVISOR, channel,
+                       bytes((SUPERVISOR_REPLY | data[0], 1, int(self.armed))))
         elif isinstance(command, CrashRecovery):
             self._send(Port.SUPERVISOR, channel, bytes((SUPERVISOR_REPLY | data[0], 1, 1)))
-        self.stats[type(command).__name__] += 1
-        self.model.on_command(command)
