@@ -53,4 +53,4 @@ def demo(
             table.add_row(LABELS.get(key, key), *(f"{r[key]:.4f}" for r in methods.values()))
         console.print(table)
     pictures = ", ".join(str(p) for p in sorted(out.glob("*.png")))
-    console.print(f"wrote {pictures} and {out / 'metrics.json'}", soft_wrap=True)
+    print(f"wrote {pictures} and {out / 'metrics.json'}")

@@ -254,6 +254,5 @@ def print_table(paths: list[Path], stem: Path | None, title: str | None = None) 
         table.add_column(HEADERS.get(column, column), justify="right")
     for row in rows:
         table.add_row(row["method"], *(format_value(c, row[c]) for c in columns))
-    console = Console()
-    console.print(table)
-    console.print(f"wrote {md} and {js}", soft_wrap=True)
+    Console().print(table)
+    print(f"wrote {md} and {js}")

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from clae_sdk.dataset import ActivationDataset
 from clae_sdk.probe import DEFAULT_K, DEFAULT_SPLITS, metric_values, probe_dataset
@@ -46,4 +45,4 @@ def probe(
                            splits, combine=combine)
     result.save(out)
     top = ", ".join(f"{j} ({result.scores[j]:.3f})" for j in result.selected)
-    Console().print(f"selected latents (score): {top}\nsaved {out}", soft_wrap=True)
+    print(f"selected latents (score): {top}\nsaved {out}")
