@@ -4,11 +4,12 @@ uploads and serve ``clae.wHash``, swarm specs for them, models with faults of th
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from clae_hw.appsource import FirmwareTocs, load_tocs
 from clae_hw.bridge.swarmfile import DroneSpec, FlightSettings, SwarmSpec
-from clae_hw.commands import Land, Takeoff
+from clae_hw.commands import Command, Land, Takeoff
 from clae_hw.sitl import ClaeAppModel, SoftSwarm, with_weights_hash
 from clae_hw.toc import Toc
 from hw_helpers import free_ports
@@ -22,13 +23,22 @@ FAST = FlightSettings(height=1.0, takeoff_seconds=0.4, land_seconds=0.4, start_t
 
 
 class FaultyModel(ClaeAppModel):
-    """A ``ClaeAppModel`` whose state estimate can turn non-finite (``nan = True``) or
-    whose clock can stop (``frozen = True``: the log timestamps stop advancing)."""
+    """A ``ClaeAppModel`` whose state estimate can turn non-finite (``nan = True``), whose
+    clock can stop (``frozen = True``: the log timestamps stop advancing), whose take-off
+    can lag (``climb_lag`` s longer than commanded) or stop short (``ceiling``, m)."""
 
     def __init__(self, *args: object, **kwargs: object) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.nan = False
         self.frozen_at: int | None = None
+        self.climb_lag = 0.0
+        self.ceiling = math.inf
+
+    def on_command(self, command: Command) -> None:
+        if isinstance(command, Takeoff):
+            command = replace(command, height=min(command.height, self.ceiling),
+                              duration=command.duration + self.climb_lag)
+        super().on_command(command)
 
     def freeze(self) -> None:
         """Stop the clock the log timestamps come from."""

@@ -156,6 +156,27 @@ def test_link_loss_policy_land_lands_everyone(bridge, velocity_bundle, app_names
         assert flew(drones[i].model) and report.landed[i]
 
 
+def test_a_slow_climb_is_waited_for_and_one_that_stops_short_is_excluded(
+        bridge, velocity_bundle, app_names) -> None:
+    """A drone that reaches the take-off height 0.6 s after the commanded 0.4 s (a late
+    packet, a lagging controller) is handed to CLAE like the others; one that stops at
+    0.3 m of 1 m is excluded ("did not take off"), landed and never gets clae.enable = 1."""
+    drones, link, spec = _deployed(bridge, velocity_bundle, app_names, n=3, model=FaultyModel)
+    drones[1].model.climb_lag = 0.6
+    drones[2].model.ceiling = 0.3
+    enabled: list[bool] = []
+    watcher = threading.Thread(target=lambda: enabled.append(
+        wait_until(lambda: drones[2].model.get_param("clae.enable") == 1, 3.5)), daemon=True)
+    watcher.start()
+    report = _fly(Flight(link, spec, app_names, log=lambda _: None), 1.0)
+    watcher.join(5.0)
+    assert enabled == [False] and report.outcome == "completed"
+    assert set(report.excluded) == {2} and "did not take off" in report.excluded[2]
+    assert flew(drones[0].model) and flew(drones[1].model)
+    assert kinds(drones[2].model, Land) and report.landed[2]
+    assert report.first("land commanded", 2) is not None
+
+
 @pytest.mark.parametrize("fault", ["nan", "frozen"])
 def test_bad_estimate_is_excluded_and_landed(bridge, velocity_bundle, app_names,
                                              fault: str) -> None:

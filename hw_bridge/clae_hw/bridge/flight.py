@@ -8,9 +8,10 @@ Phases (every drone in parallel; the safety checks and the telemetry run through
    failure: nothing takes off. From here to the end the heartbeat runs (``Heartbeat``: the
    firmware lands a drone on its own when it stops).
 2. **take-off**: high-level ``takeoff(height, takeoff_seconds)``, resent to a drone whose
-   estimate has not started to climb; a drone below half the height at the end is excluded
-   (and landed) instead of being handed to CLAE. Drones with an airborne ``start``
-   (z > 0) then fly there (``go_to`` in ``position_seconds``, heading kept).
+   estimate has not started to climb; a drone still below half the height
+   ``CLIMB_GRACE`` (1 s) after the end is excluded (and landed) instead of being handed to
+   CLAE. Drones with an airborne ``start`` (z > 0) then fly there (``go_to`` in
+   ``position_seconds``, heading kept).
 3. **run**: ``clae.enable = 1`` (written to every drone in parallel, each confirmed) and
    ``seconds`` of flight.
 4. **landing**: every drone still flying gets the land sequence and the bridge waits
@@ -45,6 +46,7 @@ from clae_hw.bridge.swarmfile import FlightSettings, SwarmSpec
 TICK = 0.01
 LANDED_Z = 0.1       # m: a drone this low (fresh estimate) is down
 CLIMBED = 0.5        # fraction of the take-off height that counts as airborne
+CLIMB_GRACE = 1.0    # s past the take-off time a drone still below CLIMBED may take to get there
 DESCENT = 0.02       # m: a landing drone that dropped less than this per check gets it again
 
 
@@ -275,11 +277,19 @@ class Flight:
                     commands.takeoff(drone.cf, height, max(end - time.monotonic(), 0.2))
                     sent[drone.index] += 1
             time.sleep(TICK)
-        for drone in list(self.active) if not self.abort.is_set() else []:
+
+        def low() -> list[Drone]:
+            return [d for d in self.active
+                    if not d.state.view().values.get("stateEstimate.z", 0.0) >= CLIMBED * height]
+
+        grace = time.monotonic() + CLIMB_GRACE  # a late packet, a lagging estimate
+        while low() and time.monotonic() < grace and not self.abort.is_set():
+            self._tick()
+            time.sleep(TICK)
+        for drone in low() if not self.abort.is_set() else []:
             z = drone.state.view().values.get("stateEstimate.z", 0.0)
-            if not z >= CLIMBED * height:
-                self._exclude(drone, ESTIMATE, f"did not take off (z = {z:.2f} m after "
-                                               f"{duration:g} s)")
+            self._exclude(drone, ESTIMATE, f"did not take off (z = {z:.2f} m after "
+                                           f"{duration + CLIMB_GRACE:g} s)")
         return bool(self.active)
 
     def _to_starts(self) -> bool:
