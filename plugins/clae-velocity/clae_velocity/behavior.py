@@ -32,7 +32,9 @@ class VelocityContext:
     """Per-episode task context, batch-first over envs: the reference ``plan`` [E, N],
     the settings to turn it into ``v*`` and ``start_distance`` [E, N] (for the goal term).
     ``v*`` is computed once per simulator state and cached (keyed on the state's
-    underlying batch object and its tick)."""
+    underlying batch object and its tick). It is a target and carries no gradient: a warm
+    start through the simulator moves ``v`` toward ``v*``, never ``v*`` (through its
+    position feedback and the CBF) toward ``v``."""
 
     plan: ReferencePlan
     reference: ReferenceConfig
@@ -48,7 +50,8 @@ class VelocityContext:
         tick = state.time if tick is None else tick
         if self._cache is not None and self._cache[0] is key and torch.equal(self._cache[1], tick):
             return self._cache[2]
-        value = reference_velocity(self.plan, state, self.reference, self.cbf)
+        with torch.no_grad():
+            value = reference_velocity(self.plan, state, self.reference, self.cbf)
         self._cache = (key, tick.clone(), value)
         return value
 

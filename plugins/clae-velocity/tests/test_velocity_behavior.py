@@ -117,6 +117,23 @@ def test_reference_velocity_is_cached_per_tick():
     assert behavior.reference_velocity(sim.state, context) is not first
 
 
+def test_reference_velocity_is_a_target_without_gradient():
+    """Through a differentiable step ``p`` and ``v`` carry the action's gradient, ``v*``
+    none: the tracking reward's gradient is that of ``v`` alone (``v*`` held fixed)."""
+    sim = Simulator(1, 4, "o_random", noise=False, seed=2)
+    behavior = VelocityBehavior()
+    context = behavior.reset(sim.state, sim.world)
+    action = torch.full((1, 4, 4), 0.1, requires_grad=True)
+    sim.step(action * 1.0)
+    assert sim.state.pos.requires_grad and sim.state.vel.requires_grad
+    v_star = behavior.reference_velocity(sim.state, context)
+    assert not v_star.requires_grad
+    reward = behavior.tracking.compute(sim.state, context).sum()
+    (grad,) = torch.autograd.grad(reward, action, retain_graph=True)
+    (by_v,) = torch.autograd.grad(-(sim.state.vel - v_star).abs().sum(), action)
+    assert grad.abs().sum() > 0 and torch.equal(grad, by_v)
+
+
 def test_reset_is_reproducible_and_reset_envs_replaces_only_those_envs():
     sim = Simulator(3, 8, "o_random", noise=False, seed=5)
     behavior = VelocityBehavior()
