@@ -110,11 +110,16 @@ class ExpertPilot(nn.Module):
         return -_normalize(dp), dp.norm(dim=-1, keepdim=True)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.track(obs, self.desired_velocity(obs))
+
+    def track(self, obs: torch.Tensor, v_des: torch.Tensor) -> torch.Tensor:
+        """Motor commands (``... x 4`` in [-1, 1]) of the cascaded controller flying the
+        velocity ``v_des`` (``... x 3``, world frame) from the state in ``obs``."""
         c, p = self.cfg, self.params
         vel = obs[..., 3:6]
         rot = obs[..., 6:15].unflatten(-1, (3, 3))
         omega = obs[..., 15:18]
-        acc = c.vel_gain * (self.desired_velocity(obs) - vel)
+        acc = c.vel_gain * (v_des - vel)
         acc_xy = acc[..., :2]
         acc_xy = acc_xy * (c.max_acc_xy / acc_xy.norm(dim=-1, keepdim=True).clamp_min(
             c.max_acc_xy))

@@ -12,15 +12,6 @@ from clae_sdk.sim.core import Simulator
 ENVS, ROBOTS = 2, 8
 
 
-class ReferencePilot(ExpertPilot):
-    """The expert's cascaded controller tracking a given velocity instead of its own field."""
-
-    target: torch.Tensor
-
-    def desired_velocity(self, obs):
-        return self.target
-
-
 @pytest.fixture(scope="module")
 def episode():
     """One full 15 s episode of 2 envs x 8 robots flying v* (the slow part: a few seconds)."""
@@ -28,7 +19,7 @@ def episode():
     sim = Simulator(ENVS, ROBOTS, "o_random", noise=False, seed=21)
     behavior = VelocityBehavior()
     context = behavior.reset(sim.state, sim.world)
-    pilot, obs = ReferencePilot(), sim.obs
+    pilot, obs = ExpertPilot(), sim.obs  # its cascaded controller flies v*
     slack, columns, checks = [], {"velocity": [], "reference_velocity": []}, []
     for step in range(sim.config.episode_steps):
         state = sim.state
@@ -42,8 +33,7 @@ def episode():
         if step % 250 == 0:
             checks.append((state, v_star.clone(), behavior.head(state, context),
                            behavior.task_reward(state, context)))
-        pilot.target = v_star
-        obs, _ = sim.step(pilot(obs))
+        obs, _ = sim.step(pilot.track(obs, v_star))
     record = {k: torch.stack(v) for k, v in columns.items()}
     return sim, behavior, context, slack, record, checks
 

@@ -1,0 +1,36 @@
+"""examples/velocity_reference_pilot.py: a custom steering method through evaluate_method."""
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+from clae_sdk.errors import ClaeError
+from clae_sdk.sim.core import Simulator
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "velocity_reference_pilot.py"
+
+
+@pytest.fixture(scope="module")
+def example() -> dict:
+    return runpy.run_path(str(EXAMPLE))
+
+
+def test_the_controller_handed_v_star_tracks_it_far_closer_than_the_base(example) -> None:
+    """On the same 4 episodes (5 s each) the pilot flying v* has under half the base's
+    velocity error, on every axis, and crashes no more."""
+    results = example["compare"](4, batch=4, episode_seconds=5.0, progress=False)
+    base, pilot = results["base"], results["reference-pilot"]
+    for column in ("velocity_error", "velocity_error_x", "velocity_error_y",
+                   "velocity_error_z"):
+        assert 0 < pilot[column] < 0.5 * base[column], column
+    assert pilot["collision_free_rate"] >= base["collision_free_rate"]
+
+
+def test_a_behavior_without_a_reference_velocity_is_refused(example) -> None:
+    from clae_sdk.plugins import get_registry
+
+    formation = get_registry().get("behaviors", "formation")
+    sim = Simulator(1, 8, formation.scenario, noise=False, seed=0)
+    with pytest.raises(ClaeError, match="behavior 'formation' has none"):
+        example["ReferencePilot"]().start(sim, formation, None)
