@@ -10,6 +10,10 @@ from fw_reference import POINT, TOL, max_err
 from fw_rollout import CSwarm, bundle_sim, new_sim, reference_velocity, torch_loop
 
 STEPS = 250
+# The actor standardises its inputs by running variances as small as 1e-4 (a std of
+# 0.01), which multiplies the float32 rounding of its inputs about 100-fold: its params
+# get a looser bound. The thrusts they feed keep TOL.
+PARAMS_TOL = 5e-5
 
 
 def test_unsteered_step_is_the_base_policy(compiled):
@@ -62,4 +66,5 @@ def test_steered_step_follows_the_closed_loop_method(steering):
         sim.step(actions)
     print(f"\n{steering.name}: {dict(errors)} over {STEPS} steps x 8 robots, actor every "
           f"{repeat}")
+    assert errors.pop("params") < PARAMS_TOL
     assert max(errors.values()) < TOL

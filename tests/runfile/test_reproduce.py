@@ -25,8 +25,8 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
     assert (first.sae.d_sae, first.probe.k) == (120, 8)
-    # velocity: a 4-episode warm start and one PPO update; formation, stealth: PPO only
-    budget = (4, 8192) if behavior == "velocity" else (0, 1_500_000)
+    # velocity, stealth: a 4-episode warm start and one PPO update; formation: PPO only
+    budget = (0, 1_500_000) if behavior == "formation" else (4, 8192)
     assert (first.steer.warm_start_episodes, first.steer.total_steps) == budget
     assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
