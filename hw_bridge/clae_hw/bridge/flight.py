@@ -264,31 +264,25 @@ class Flight:
             sent[drone.index] = 1
         self.event(None, "takeoff", f"take-off to {height:g} m in {duration:g} s "
                                     f"({len(self.active)} drones)")
-        start_z = {d.index: d.state.view().values.get("stateEstimate.z", 0.0)
-                   for d in self.active}
+        start_z = {d.index: _z(d) for d in self.active}
         end = time.monotonic() + duration
         while time.monotonic() < end and not self.abort.is_set():
             self._tick()
             elapsed = duration - (end - time.monotonic())
             for drone in list(self.active):  # resend to a drone that has not started to climb
-                z = drone.state.view().values.get("stateEstimate.z", 0.0)
                 if elapsed > 0.25 * duration * sent[drone.index] and sent[drone.index] < 4 \
-                        and z - start_z[drone.index] < 0.05 * height:
+                        and _z(drone) - start_z[drone.index] < 0.05 * height:
                     commands.takeoff(drone.cf, height, max(end - time.monotonic(), 0.2))
                     sent[drone.index] += 1
             time.sleep(TICK)
 
         def low() -> list[Drone]:
-            return [d for d in self.active
-                    if not d.state.view().values.get("stateEstimate.z", 0.0) >= CLIMBED * height]
+            return [d for d in self.active if not _z(d) >= CLIMBED * height]
 
-        grace = time.monotonic() + CLIMB_GRACE  # a late packet, a lagging estimate
-        while low() and time.monotonic() < grace and not self.abort.is_set():
-            self._tick()
-            time.sleep(TICK)
+        # a late packet, a lagging estimate: wait a little for a drone still low
+        self._tick_for(CLIMB_GRACE, until=lambda: not low())
         for drone in low() if not self.abort.is_set() else []:
-            z = drone.state.view().values.get("stateEstimate.z", 0.0)
-            self._exclude(drone, ESTIMATE, f"did not take off (z = {z:.2f} m after "
+            self._exclude(drone, ESTIMATE, f"did not take off (z = {_z(drone):.2f} m after "
                                            f"{duration + CLIMB_GRACE:g} s)")
         return bool(self.active)
 
@@ -305,10 +299,7 @@ class Flight:
             for _ in range(2):  # unanswered packets: twice
                 drone.cf.high_level_commander.go_to(x, y, z, yaw, duration)
         self.event(None, "position", f"to the starts in {duration:g} s ({len(moving)} drones)")
-        end = time.monotonic() + duration + 0.3
-        while time.monotonic() < end and not self.abort.is_set():
-            self._tick()
-            time.sleep(TICK)
+        self._tick_for(duration + 0.3)
         return bool(self.active)
 
     def _fly(self, seconds: float) -> None:
@@ -351,6 +342,14 @@ class Flight:
             self.event(None, "interrupted", "Ctrl-C: landing every drone")
         elif self._land_all_reason is not None or not self.active:
             self.report.outcome = "landed early"
+
+    def _tick_for(self, seconds: float, until: Callable[[], bool] = lambda: False) -> None:
+        """Run the safety checks and the telemetry every tick for ``seconds``, or until
+        ``until()`` or an abort."""
+        end = time.monotonic() + seconds
+        while not until() and time.monotonic() < end and not self.abort.is_set():
+            self._tick()
+            time.sleep(TICK)
 
     def _tick(self) -> None:
         for drone in list(self.active):
@@ -433,3 +432,8 @@ class Flight:
             report.land_attempts[drone.index] = lander.attempts if lander else 0
         if self.telemetry is not None:
             report.telemetry_steps = self.telemetry.steps
+
+
+def _z(drone: Drone) -> float:
+    """The drone's last estimated height (0 before any estimate)."""
+    return drone.state.view().values.get("stateEstimate.z", 0.0)
