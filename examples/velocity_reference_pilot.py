@@ -8,8 +8,14 @@ the same references) it prints that controller's velocity error, CF and SR next 
 base policy's. Like a steering policy, the controller sees ``v*`` now, not its future;
 a steered base policy reaches the same motors through the same dynamics.
 
+``--feed-forward TAU`` adds a preview: the controller is commanded ``v* + TAU a_ref``,
+with ``a_ref`` the planned trajectory's acceleration (0 after its end, and not passed
+through the CBF filter). ``TAU = 1 / 4 s``, the inverse of the controller's velocity
+gain, cancels the lag of its proportional loop behind a ramp.
+
     python examples/velocity_reference_pilot.py                 # 1000 episodes, ~4 min
     python examples/velocity_reference_pilot.py --episodes 64
+    python examples/velocity_reference_pilot.py --feed-forward 0.25
 """
 
 from __future__ import annotations
@@ -32,13 +38,15 @@ COLUMNS = ("velocity_error", "velocity_error_x", "velocity_error_y", "velocity_e
 
 
 class ReferencePilot(SteeringMethod):
-    """No policy: the expert's cascaded controller flies the behavior's ``v*``."""
+    """No policy: the expert's cascaded controller flies the behavior's ``v*`` (plus
+    ``feed_forward`` seconds of the planned trajectory's acceleration, where set)."""
 
     name = "reference-pilot"
 
-    def __init__(self) -> None:
+    def __init__(self, feed_forward: float = 0.0) -> None:
         self.pilot = ExpertPilot()
         self.behavior: Any = None
+        self.feed_forward = feed_forward
 
     def start(self, sim: Any, behavior: Behavior, context: Any) -> None:
         if not hasattr(behavior, "reference_velocity"):
@@ -48,27 +56,33 @@ class ReferencePilot(SteeringMethod):
         self.pilot.to(sim.state.pos.device)
 
     def actions(self, obs: torch.Tensor, state: Any, context: Any) -> torch.Tensor:
-        return self.pilot.track(obs, self.behavior.reference_velocity(state, context))
+        v_des = self.behavior.reference_velocity(state, context)
+        if self.feed_forward:
+            v_des = v_des + self.feed_forward * context.plan.acceleration(state.time, v_des)
+        return self.pilot.track(obs, v_des)
 
 
-def compare(episodes: int, device: str = "cpu", **settings: Any
-            ) -> dict[str, dict[str, float]]:
+def compare(episodes: int, device: str = "cpu", feed_forward: float = 0.0,
+            **settings: Any) -> dict[str, dict[str, float]]:
     """The base policy's and the reference pilot's metrics on the same ``episodes``
     (``settings``: more arguments of ``evaluate_method``, e.g. ``batch``)."""
     behavior = resolve_behavior("velocity")
     base = BaseMethod(load_policy_spec("base", device))
     return {method.name: evaluate_method(method, behavior, episodes, device=device,
                                          **settings)
-            for method in (base, ReferencePilot())}
+            for method in (base, ReferencePilot(feed_forward))}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto")
+    parser.add_argument("--feed-forward", type=float, default=0.0, metavar="TAU",
+                        help="seconds of the planned acceleration added to v* (default 0)")
     args = parser.parse_args()
-    results = compare(args.episodes, str(resolve_device(args.device)))
-    print(f"velocity behavior, {args.episodes} evaluation episodes")
+    results = compare(args.episodes, str(resolve_device(args.device)), args.feed_forward)
+    print(f"velocity behavior, {args.episodes} evaluation episodes"
+          + (f", feed-forward {args.feed_forward} s" if args.feed_forward else ""))
     print(f"{'method':<16}" + "".join(f"{c:>21}" for c in COLUMNS))
     for name, metrics in results.items():
         print(f"{name:<16}" + "".join(f"{metrics[c]:>21.4f}" for c in COLUMNS))

@@ -27,6 +27,15 @@ def test_the_controller_handed_v_star_tracks_it_far_closer_than_the_base(example
     assert pilot["collision_free_rate"] >= base["collision_free_rate"]
 
 
+def test_a_preview_of_the_planned_acceleration_tracks_closer_still(example) -> None:
+    """Commanded ``v* + a_ref / 4`` (the feed-forward that cancels the proportional loop's
+    lag) the pilot's velocity error falls well below that of the pilot handed ``v*``."""
+    settings = {"batch": 4, "episode_seconds": 5.0, "progress": False}
+    plain = example["compare"](4, **settings)["reference-pilot"]
+    ahead = example["compare"](4, feed_forward=0.25, **settings)["reference-pilot"]
+    assert ahead["velocity_error"] < 0.8 * plain["velocity_error"]
+
+
 def test_a_behavior_without_a_reference_velocity_is_refused(example) -> None:
     from clae_sdk.plugins import get_registry
 

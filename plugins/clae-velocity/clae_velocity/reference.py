@@ -86,6 +86,14 @@ class ReferencePlan:
         gain = torch.where(ended, hold_gain, position_gain).to(pos.dtype)[..., None]
         return v_ref + gain * (p_ref - pos)
 
+    def acceleration(self, time: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+        """[E, N, 3] the trajectory's acceleration at env times ``time`` [E], 0 from its end
+        on (``like``: any [E, N, ...] tensor of the result's dtype and device)."""
+        t = time[:, None].expand(like.shape[:2]).to(self.trajectory.knot_times.dtype)
+        (accel,) = self.trajectory.derivatives(t, (2,))
+        ended = (t >= self.trajectory.end_time)[..., None]
+        return torch.where(ended, torch.zeros_like(accel), accel).to(like)
+
 
 def candidate_waypoints(starts: torch.Tensor, goals: torch.Tensor, cfg: ReferenceConfig,
                         generator: torch.Generator) -> torch.Tensor:

@@ -161,3 +161,19 @@ def test_goal_term_is_the_share_of_the_start_distance_left_and_off_by_default():
     left = (state.goals - state.pos).norm(dim=-1)
     assert weight == 0.5 and torch.allclose(goal, -left / start)
     assert (goal < 0).all()
+
+
+
+def test_acceleration_is_the_time_derivative_of_the_planned_velocity_and_0_after_the_end():
+    sim = Simulator(2, 4, "o_random", noise=False, seed=3)
+    plan = VelocityBehavior().reset(sim.state, sim.world).plan
+    like, dt = torch.zeros(2, 4, 3), 3e-3  # float32: truncation and rounding both small
+    for fraction in (0.1, 0.4, 0.7):  # of each env's shortest trajectory: all still running
+        time = fraction * plan.trajectory.end_time.min(dim=1).values
+        t = time[:, None].expand(2, 4)
+        expected = (plan.trajectory.velocity(t + dt) - plan.trajectory.velocity(t - dt)) / (2 * dt)
+        accel = plan.acceleration(time, like)
+        assert accel.dtype == like.dtype and accel.abs().max() > 0.01
+        assert torch.allclose(accel, expected, atol=1e-3), fraction
+    after = plan.acceleration(plan.trajectory.end_time.max(dim=1).values + 0.01, like)
+    assert torch.equal(after, torch.zeros_like(after))
