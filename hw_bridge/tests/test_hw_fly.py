@@ -42,7 +42,7 @@ def test_fly_8_drones_with_telemetry_in_zenoh(bridge, velocity_bundle, app_names
     drones, link, spec = _deployed(bridge, velocity_bundle, app_names)
     for server in drones:
         server.model.set_log("claeEdit.p0", 2.5)  # gain of the first latent
-        server.model.set_log("claeEdit.p8", 0.05)  # its offset (k = 8)
+        server.model.set_log(f"claeEdit.p{len(velocity_bundle.latents)}", 0.05)  # its offset
         server.model.set_log("claeCtl.f0", 0.4)
     sub_session, pub_session = pair
     subscriber = TelemetrySubscriber(sub_session, "hwtest")

@@ -147,17 +147,23 @@ def test_names_follow_the_app_source(tmp_path: Path) -> None:
 
 
 def test_log_blocks_fit_26_bytes() -> None:
-    """State, control, 16 edit params and 8 latents: every block at most 26 bytes, the
-    state estimate complete, every variable exactly once."""
+    """State, control, all 32 edit params and 16 latents the app logs: every block at most
+    26 bytes, the state estimate complete, every variable exactly once, and within the
+    firmware's log limits (16 blocks, 128 variables)."""
+    from clae_hw.sitl.logblocks import MAX_BLOCKS, MAX_OPS
+
     names = load_names()
     sizes = {e.full_name: {1: 1, 2: 2, 3: 4, 4: 1, 5: 2, 6: 4, 7: 4, 8: 2}[e.type]
              for e in __import__("clae_hw.appsource", fromlist=["load_tocs"]).load_tocs().logs}
-    blocks = plan_blocks(names, sizes, edit_params=16, latents=8)
+    assert (len(names.edit_params), len(names.latents)) == (32, 16)
+    blocks = plan_blocks(names, sizes, edit_params=32, latents=16)
     assert all(sum(sizes[v] for v in b.variables) <= MAX_BLOCK_BYTES for b in blocks)
     flat = [v for b in blocks for v in b.variables]
     assert len(flat) == len(set(flat)) and set(names.edit_params) <= set(flat)
-    assert {b.name for b in blocks} >= {"state", "attitude", "control", "edit", "edit.1",
-                                        "edit.2", "latents", "latents.1"}
+    assert set(names.latents) <= set(flat)
+    assert {b.name for b in blocks} >= {"state", "attitude", "control", "edit", "edit.5",
+                                        "latents", "latents.2"}
+    assert len(blocks) <= MAX_BLOCKS and len(flat) <= MAX_OPS
     assert [b.period_ms for b in blocks if b.name == "state"] == [10]
     assert len(pack_blocks("x", ["a", "b", "c"], {"a": 20, "b": 6, "c": 1}, 10)) == 2
 
