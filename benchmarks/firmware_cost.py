@@ -13,7 +13,7 @@ Cortex-M4 TRM timings and the flash wait states of the weights each step reads);
 does not time. The emulated outputs are compared with the host build of the same core.
 Writes the "Firmware cost" section of docs/benchmarks.md (``--no-write`` to only print).
 
-    python benchmarks/firmware_cost.py                      # shipped bundle, else synthetic
+    python benchmarks/firmware_cost.py                      # shipped velocity bundle, else ...
     python benchmarks/firmware_cost.py --bundle clae_sdk/artifacts/velocity/clae --no-write
 """
 
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "firmware"))
 from doc_section import publish  # noqa: E402
 from fw_bench import host_results, recorded_robots, write_inputs  # noqa: E402
-from fw_bundles import shipped_layout, shipped_steering_bundles  # noqa: E402
+from fw_bundles import ARTIFACTS, shipped_layout, shipped_steering_bundles  # noqa: E402
 from fw_cycles import (  # noqa: E402
     FLASH_WAIT_STATES,
     LOWER,
@@ -67,17 +67,18 @@ TARGET = 60_000
 RAM_BUDGET = 16 * 1024
 DENSE_SCRATCH = 2 * 512 * 4  # clae_scratch_t's two CLAE_MAX_D_SAE buffers (dense SAE only)
 SYNTHETIC = ("synthetic, the shipped velocity bundles' layout and shapes (shipped base "
-             "policy; random StandardSAE 30 -> 120 reconstructing exactly, k = 8 affine "
-             "latents, error-preserving splice; random Beta steering policy 33 -> 64 -> 64 "
-             "-> 32 logits with its RunningNorm; action_repeat 10; tests/firmware/fw_bundles."
+             "policy; random StandardSAE 30 -> 120 reconstructing exactly, k = 16 affine "
+             "latents, error-preserving splice; random Beta steering policy 57 -> 64 -> 64 "
+             "-> 64 logits with its RunningNorm; action_repeat 10; tests/firmware/fw_bundles."
              "py `layout-velocity-clae`)")
 
 
 def parse() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--bundle", type=Path, default=None,
-                   help="bundle to export (default: the first shipped steering bundle, else "
-                        "a synthetic one of the shipped shapes)")
+                   help="bundle to export (default: the shipped velocity CLAE bundle, else "
+                        "the first shipped steering bundle, else a synthetic one of the "
+                        "velocity bundle's shapes)")
     p.add_argument("--write", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--doc", type=Path, default=DOC)
     return p.parse_args()
@@ -92,6 +93,8 @@ def bundle_path(args: argparse.Namespace, tmp: Path) -> tuple[Path, str]:
     if args.bundle is not None:
         return args.bundle, str(args.bundle)
     shipped = shipped_steering_bundles()
+    velocity = [p for p in shipped if p.relative_to(ARTIFACTS).as_posix() == "velocity/clae"]
+    shipped = velocity or shipped
     if shipped:
         return shipped[0], str(shipped[0].relative_to(ROOT))
     return shipped_layout(tmp / "artifacts")["layout-velocity-clae"], SYNTHETIC

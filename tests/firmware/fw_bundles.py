@@ -25,9 +25,11 @@ def bundle_behavior(bundle: Path) -> str:
     return json.loads((bundle / "steer" / "steer_config.json").read_text())["behavior"]
 
 
-# the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 8
+# the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 16
 # latents of a 30 -> 120 SAE, error-preserving splice, the actor every 10 steps
-LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58)
+LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58, 64, 71, 77, 84, 90, 97, 105, 113)
+# the shipped formation and stealth bundles' latent count (their run files: k = 8)
+LAYOUT_LATENTS_8 = LAYOUT_LATENTS[:8]
 LAYOUT = {  # name -> (directory under the artifacts root, random_bundle's arguments)
     "layout-velocity-clae": ("velocity/clae", {"seed": 4}),
     "layout-velocity-multiplicative": ("velocity/multiplicative", {
@@ -63,10 +65,10 @@ RANDOM = {
     # the formation (25-value head) and stealth (18) behaviors: the shipped layout, near the
     # identity edit (their closed-loop episodes before a bundle of theirs ships), and random
     # edits of other forms and heads
-    "random-formation-errpres": {"behavior": "formation", "latents": LAYOUT_LATENTS,
+    "random-formation-errpres": {"behavior": "formation", "latents": LAYOUT_LATENTS_8,
                                  "splice": "error_preserving", "action_repeat": 10,
                                  "near_identity": True, "seed": 6},
-    "random-stealth-errpres": {"behavior": "stealth", "latents": LAYOUT_LATENTS,
+    "random-stealth-errpres": {"behavior": "stealth", "latents": LAYOUT_LATENTS_8,
                                "splice": "error_preserving", "action_repeat": 10,
                                "near_identity": True, "seed": 7},
     "random-formation-tanh": {"behavior": "formation", "head": "gaussian_tanh",

@@ -205,21 +205,21 @@ def test_error_preserving_header_holds_only_the_selected_latents(tmp_path):
 
     bundle = shipped_layout(tmp_path / "artifacts")["layout-velocity-clae"]
     header = export_firmware(bundle, tmp_path / "out").path.read_text()
-    for macro in ("D_SAE 120", "SAE_SELECTED_ONLY 1", "SAE_ENCODED 8", "NUM_LATENTS 8",
-                  "NUM_PARAMS 16", "STEER_OBS_DIM 33", "STEER_HIDDEN 64", "ACTION_REPEAT 10"):
+    for macro in ("D_SAE 120", "SAE_SELECTED_ONLY 1", "SAE_ENCODED 16", "NUM_LATENTS 16",
+                  "NUM_PARAMS 32", "STEER_OBS_DIM 57", "STEER_HIDDEN 64", "ACTION_REPEAT 10"):
         assert f"#define CLAE_MODEL_{macro}\n" in header
     sae = load_bundle(bundle).sae
     idx = list(LAYOUT_LATENTS)
     with torch.no_grad():
         np.testing.assert_array_equal(_array(header, "clae_w_sae_enc_w"),
-                                      _blocked(sae.W_enc[:, idx].T))  # 30 x 8: 240 values
+                                      _blocked(sae.W_enc[:, idx].T))  # 30 x 16: 480 values
         np.testing.assert_array_equal(_array(header, "clae_w_sae_enc_b"), sae.b_enc[idx].numpy())
         np.testing.assert_array_equal(_array(header, "clae_w_sae_dec_w"),
-                                      _blocked(sae.W_dec[idx].T))  # 8 x 30: 256 values
+                                      _blocked(sae.W_dec[idx].T))  # 16 x 30: 512 (rows padded)
         np.testing.assert_array_equal(_array(header, "clae_w_sae_b_dec"), sae.b_dec.numpy())
     assert "clae_w_sae_dec_b" not in header and ".action_repeat = 10," in header
     sizes = [int(n) for n in re.findall(r"clae_w_sae_\w+\[(\d+)\]", header)]
-    assert sorted(sizes) == [8, 30, 240, 256]  # nothing of d_sae = 120 latents
+    assert sorted(sizes) == [16, 30, 480, 512]  # nothing of d_sae = 120 latents
 
 
 def test_reconstruction_header_holds_the_whole_sae(tmp_path):

@@ -24,7 +24,8 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
-    assert (first.sae.d_sae, first.probe.k) == (120, 8)
+    # velocity edits 16 latents (docs/results.md), formation and stealth 8
+    assert (first.sae.d_sae, first.probe.k) == (120, 16 if behavior == "velocity" else 8)
     # velocity, stealth: a 4-episode warm start and one PPO update; formation: PPO only
     budget = (0, 1_500_000) if behavior == "formation" else (4, 8192)
     assert (first.steer.warm_start_episodes, first.steer.total_steps) == budget

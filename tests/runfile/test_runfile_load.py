@@ -50,7 +50,7 @@ def test_print_config_takes_the_out_option_and_quick(tmp_path, capsys):
     # 8192 / 10,000, raised to one 8 x 2 x 8 batch; the warm start capped at one episode
     assert quick["steer"]["total_steps"] == 128 and quick["steer"]["warm_start_episodes"] == 1
     assert quick["collect"]["steps"] == 20 and quick["eval"]["episodes"] == 1
-    assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 8  # sizes kept
+    assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 16  # sizes kept
 
 
 def test_set_overrides_fields_of_the_file_and_is_checked_like_it(tmp_path, capsys):
