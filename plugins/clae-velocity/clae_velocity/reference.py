@@ -80,7 +80,7 @@ class ReferencePlan:
                 hold_gain: float) -> torch.Tensor:
         """[E, N, 3] ``v_ref(t) + k (p_ref(t) - p)`` at env times ``time`` [E], with
         ``k = position_gain`` while the trajectory runs and ``hold_gain`` after its end."""
-        t = time[:, None].expand(pos.shape[:2]).to(self.trajectory.knot_times.dtype)
+        t = self._robot_times(time, pos)
         p_ref, v_ref = self.trajectory.derivatives(t, (0, 1))
         ended = t >= self.trajectory.end_time
         gain = torch.where(ended, hold_gain, position_gain).to(pos.dtype)[..., None]
@@ -89,10 +89,12 @@ class ReferencePlan:
     def acceleration(self, time: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
         """[E, N, 3] the trajectory's acceleration at env times ``time`` [E], 0 from its end
         on (``like``: any [E, N, ...] tensor of the result's dtype and device)."""
-        t = time[:, None].expand(like.shape[:2]).to(self.trajectory.knot_times.dtype)
-        (accel,) = self.trajectory.derivatives(t, (2,))
-        ended = (t >= self.trajectory.end_time)[..., None]
-        return torch.where(ended, torch.zeros_like(accel), accel).to(like)
+        (accel,) = self.trajectory.derivatives(self._robot_times(time, like), (2,))
+        return accel.to(like)
+
+    def _robot_times(self, time: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+        """[E, N] the env times ``time`` [E] for every robot, in the trajectory's dtype."""
+        return time[:, None].expand(like.shape[:2]).to(self.trajectory.knot_times.dtype)
 
 
 def candidate_waypoints(starts: torch.Tensor, goals: torch.Tensor, cfg: ReferenceConfig,
