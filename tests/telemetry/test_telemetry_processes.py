@@ -94,6 +94,12 @@ def test_recorder_killed_with_sigkill_leaves_a_readable_file(tmp_path):
         assert set(range(50)) <= {p["seq"] for p in by_robot[f"cf{robot}"]}
 
 
+# The replay test's stream: 25 steps / s of 8 robots is 200 messages / s, 400 in the 2x
+# replay, a pace a replayer keeps on a loaded 2-core machine (at 100 steps / s it once fell
+# behind, to a 1x pace: slope 1.03).
+REPLAY_STEPS, REPLAY_RATE = 50, 25
+
+
 def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
     session, endpoint = listener
     recorded = tmp_path / "recorded.jsonl"
@@ -102,17 +108,17 @@ def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
         sub.on_message(recorder.write)
         with _publisher(endpoint, run="orig", config={"k": 1}) as pub:
             pub.publish_world({"obstacles": [[0.0, 0.0]]})
-            publish_stream(pub, 100, rate_hz=100)  # 1 s
+            publish_stream(pub, REPLAY_STEPS, rate_hz=REPLAY_RATE)  # 2 s
             pub.publish_episode({"sr": 0.5})
         time.sleep(0.3)
         sub.close()
     original = list(read_recording(recorded))
-    assert len(original) == 100 * ROBOTS + 3
+    assert len(original) == REPLAY_STEPS * ROBOTS + 3
 
     sub = TelemetrySubscriber(session)
     replayer = Proc([*CLI, "replay", str(recorded), "--speed", "2", "--delay", "0.3",
                      "--connect", endpoint, "--no-scouting"])
-    replayed = collect_states(sub, 100 * ROBOTS, timeout=10.0)
+    replayed = collect_states(sub, REPLAY_STEPS * ROBOTS, timeout=10.0)
     replayed += list(sub.messages(timeout=0.3))
     assert replayer.finish(timeout=15)[0] == 0, replayer.stderr
     sub.close()
@@ -120,14 +126,14 @@ def test_replay_reproduces_keys_payloads_order_and_timing(tmp_path, listener):
     assert [m.payload for m in replayed] == [m.payload for m in original]
     # At 2x speed robot 0's replayed times are its recorded ones at half the pace: the
     # least-squares slope of replayed against recorded receive times is 0.5 (1.0 at 1x, 0
-    # when sent in one burst). A fit over 100 steps is robust to jitter on both sides and to
+    # when sent in one burst). A fit over 50 steps is robust to jitter on both sides and to
     # a passing stall that a loaded machine puts between a few of them.
     def robot0_times(messages):
         return [m.received for m in messages if m.key.endswith("cf0/state")]
 
     recorded_t, replayed_t = robot0_times(original), robot0_times(replayed)
-    assert len(recorded_t) == len(replayed_t) == 100
-    mean_o, mean_r = sum(recorded_t) / 100, sum(replayed_t) / 100
+    assert len(recorded_t) == len(replayed_t) == REPLAY_STEPS
+    mean_o, mean_r = sum(recorded_t) / REPLAY_STEPS, sum(replayed_t) / REPLAY_STEPS
     slope = (sum((o - mean_o) * (r - mean_r) for o, r in zip(recorded_t, replayed_t, strict=True))
              / sum((o - mean_o) ** 2 for o in recorded_t))
     assert 0.4 < slope < 0.6, slope
