@@ -93,10 +93,10 @@ def bundle_path(args: argparse.Namespace, tmp: Path) -> tuple[Path, str]:
     if args.bundle is not None:
         return args.bundle, str(args.bundle)
     shipped = shipped_steering_bundles()
-    velocity = [p for p in shipped if p.relative_to(ARTIFACTS).as_posix() == "velocity/clae"]
-    shipped = velocity or shipped
     if shipped:
-        return shipped[0], str(shipped[0].relative_to(ROOT))
+        velocity = ARTIFACTS / "velocity" / "clae"
+        path = velocity if velocity in shipped else shipped[0]
+        return path, str(path.relative_to(ROOT))
     return shipped_layout(tmp / "artifacts")["layout-velocity-clae"], SYNTHETIC
 
 

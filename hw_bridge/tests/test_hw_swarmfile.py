@@ -9,13 +9,14 @@ from pathlib import Path
 
 import pytest
 from bridge_helpers import REPO, VELOCITY
-from clae_hw.appsource import default_source
+from clae_hw.appsource import default_source, load_tocs
 from clae_hw.bridge.bundle import BundleInfo
 from clae_hw.bridge.logs import MAX_BLOCK_BYTES, pack_blocks, plan_blocks
 from clae_hw.bridge.names import load_names
 from clae_hw.bridge.swarmfile import SwarmFileError, load_swarm, swarm_uris
 from clae_hw.bridge.uploads import camera_packets, obstacle_packets
 from clae_hw.sitl import ClaeAppModel
+from clae_hw.sitl.logblocks import MAX_BLOCKS, MAX_OPS
 
 GOOD = """
 behavior = "formation"
@@ -150,13 +151,12 @@ def test_log_blocks_fit_26_bytes() -> None:
     """State, control, all 32 edit params and 16 latents the app logs: every block at most
     26 bytes, the state estimate complete, every variable exactly once, and within the
     firmware's log limits (16 blocks, 128 variables)."""
-    from clae_hw.sitl.logblocks import MAX_BLOCKS, MAX_OPS
-
     names = load_names()
     sizes = {e.full_name: {1: 1, 2: 2, 3: 4, 4: 1, 5: 2, 6: 4, 7: 4, 8: 2}[e.type]
-             for e in __import__("clae_hw.appsource", fromlist=["load_tocs"]).load_tocs().logs}
+             for e in load_tocs().logs}
     assert (len(names.edit_params), len(names.latents)) == (32, 16)
-    blocks = plan_blocks(names, sizes, edit_params=32, latents=16)
+    blocks = plan_blocks(names, sizes, edit_params=len(names.edit_params),
+                         latents=len(names.latents))
     assert all(sum(sizes[v] for v in b.variables) <= MAX_BLOCK_BYTES for b in blocks)
     flat = [v for b in blocks for v in b.variables]
     assert len(flat) == len(set(flat)) and set(names.edit_params) <= set(flat)
