@@ -26,9 +26,12 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     first = configs[0]
     # velocity edits 16 latents (docs/results.md), formation and stealth 8
     assert (first.sae.d_sae, first.probe.k) == (120, 16 if behavior == "velocity" else 8)
-    # velocity, stealth: a 4-episode warm start and one PPO update; formation: PPO only
-    budget = (0, 1_500_000) if behavior == "formation" else (4, 8192)
-    assert (first.steer.warm_start_episodes, first.steer.total_steps) == budget
+    # velocity: a 6-episode warm start in 0.3 s windows, stealth: 4 episodes in 0.5 s
+    # windows, both then one PPO update; formation: PPO only (docs/results.md)
+    budget = {"velocity": (6, 3, 8192), "stealth": (4, 5, 8192),
+              "formation": (0, 5, 1_500_000)}[behavior]
+    steer = first.steer
+    assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps) == budget
     assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
