@@ -122,7 +122,7 @@ class TelemetryPublisher:
         ``False`` after ``timeout``.
 
         The match alone does not mean the data path is up: on loopback peers, about 1 % of
-        fresh sessions lost every put made right after it (0 of 500 with the 0.1 s settle).
+        fresh sessions lost every put made right after it (0 of 800 with the 0.1 s settle).
         """
         probe = self._session.declare_publisher(keys.episode_key(self.run))
         try:
