@@ -13,7 +13,7 @@ Cortex-M4 TRM timings and the flash wait states of the weights each step reads);
 does not time. The emulated outputs are compared with the host build of the same core.
 Writes the "Firmware cost" section of docs/benchmarks.md (``--no-write`` to only print).
 
-    python benchmarks/firmware_cost.py                      # shipped velocity bundle, else ...
+    python benchmarks/firmware_cost.py                      # see --bundle for the default
     python benchmarks/firmware_cost.py --bundle clae_sdk/artifacts/velocity/clae --no-write
 """
 

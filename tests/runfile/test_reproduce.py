@@ -32,7 +32,7 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
               "formation": (0, 5, 1_500_000)}[behavior]
     steer = first.steer
     assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps) == budget
-    assert (first.steer.splice, first.steer.action_repeat) == ("error_preserving", 10)
+    assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
