@@ -6,7 +6,8 @@
 
     <run>/sae/              cfg.json, sae_weights.safetensors, metrics.json
     <run>/probe.json        the selected latents
-    <run>/steer/            steer_config.json (its SAE path made relative), actor/
+    <run>/steer/            steer_config.json (its SAE path made relative), actor/,
+                            selection.json (when the run chose among seeds)
     <run>/linear_probe/     the fitted linear probe
     <run>/eval/<m>.json     the 1000-episode results (and the swept alpha / eta)
     table_<letter>.json, .md (steering.table.table_stem: a velocity, b formation, c stealth)
@@ -26,6 +27,7 @@ from typing import Any
 from clae_sdk.errors import ClaeError
 from clae_sdk.runfile.context import RunPaths
 from clae_sdk.steering.build import STEER_CONFIG, record_sae
+from clae_sdk.steering.candidates import SELECTION_FILE
 from clae_sdk.steering.table import table_stem
 
 ARTIFACTS_DIR = Path(__file__).resolve().parent / "artifacts"
@@ -68,7 +70,8 @@ def _copy(src: Path, dst: Path) -> None:
 def _ship_steer(src: RunPaths, dst: RunPaths, source_root: Path, final_steer: Path,
                 target_root: Path) -> None:
     """Copy ``steer_config.json`` (SAE path rewritten relative to ``final_steer``, where
-    the steer dir ends up) and the actor."""
+    the steer dir ends up), the actor and, when the run chose among seeds, its
+    ``selection.json``."""
     record = json.loads((src.steer / STEER_CONFIG).read_text())
     sae = record_sae(src.steer, record)
     try:
@@ -82,6 +85,8 @@ def _ship_steer(src: RunPaths, dst: RunPaths, source_root: Path, final_steer: Pa
     (dst.steer / STEER_CONFIG).write_text(json.dumps(record, indent=2) + "\n")
     for path in sorted((src.steer / "actor").iterdir()):
         _copy(path, dst.steer / "actor" / path.name)
+    if (src.steer / SELECTION_FILE).is_file():
+        _copy(src.steer / SELECTION_FILE, dst.steer / SELECTION_FILE)
 
 
 def ship(behavior: str, source: Path, runs: list[str], target: Path | None = None) -> Path:

@@ -7,6 +7,7 @@ Run directory layout::
     sae/                      [sae]: sae_weights.safetensors, cfg.json, history.json, metrics.json
     probe.json                [probe]
     steer/                    [steer]: steer_config.json, scalars.csv/.png, checkpoint.pt, actor/
+                              (steer.candidates > 1: also candidates/seed_<s>/, selection.json)
     linear_probe/             the linear probe fitted for eval method linear-probe
     eval/<method>.json        one result per method (clae eval --out format)
     plots/                    sae_history.png, probe_scores.png, eval.png

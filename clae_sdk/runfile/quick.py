@@ -1,11 +1,11 @@
 """``--quick``: every budget of a run divided by ``QUICK_FACTOR``, for tests and smoke runs.
 
-Budgets (``QUICK_FLOORS``: collected steps, SAE steps, PPO agent-steps, evaluation and
-sweep episodes) are divided by ``QUICK_FACTOR`` = 10,000 and kept at least at their
-floor; PPO's ``total_steps`` is kept at least one batch. Sizes that a tiny budget cannot
-fill are capped (``QUICK_CAPS``: envs, rollout length, minibatches, epochs, batch sizes,
-episode lengths, warm-start episodes), so the scaled run still makes whole PPO batches
-and short episodes.
+Budgets (``QUICK_FLOORS``: collected steps, SAE steps, PPO agent-steps, evaluation,
+sweep and candidate-selection episodes) are divided by ``QUICK_FACTOR`` = 10,000 and kept
+at least at their floor; PPO's ``total_steps`` is kept at least one batch. Sizes that a
+tiny budget cannot fill are capped (``QUICK_CAPS``: envs, rollout length, minibatches,
+epochs, batch sizes, episode lengths, warm-start episodes), so the scaled run still makes
+whole PPO batches and short episodes.
 Everything else (d_sae, k, the methods) is left as it is.
 """
 
@@ -17,7 +17,7 @@ QUICK_FACTOR = 10_000
 QUICK_FLOORS: dict[str, dict[str, int]] = {
     "collect": {"steps": 20},
     "sae": {"steps": 10},
-    "steer": {"total_steps": 1},
+    "steer": {"total_steps": 1, "select_episodes": 1},
     "eval": {"episodes": 1, "sweep_episodes": 1},
 }
 QUICK_CAPS: dict[str, dict[str, float]] = {

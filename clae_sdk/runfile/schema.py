@@ -3,12 +3,12 @@
 ``[collect]`` is :class:`~clae_sdk.collect.CollectConfig`, ``[sae]`` is
 :class:`~clae_sdk.sae.training.SAETrainConfig` plus the basis config of the chosen
 ``architecture``, ``[steer]`` is :class:`~clae_sdk.steering.env.SteeringEnvConfig` +
-:class:`~clae_sdk.steering.ppo.PPOConfig` + :class:`~clae_sdk.rewards.RewardWeights` plus
-the behavior's task weights, ``[eval]`` the arguments of
-:func:`~clae_sdk.steering.evaluate.evaluate_method` and the baseline constants of
-:class:`~clae_sdk.steering.method_specs.MethodSpec`. The seed and device of every stage
-come from ``[run]``, the policy from ``[policy]``; a new field of a stage config becomes
-a run-file field by itself.
+:class:`~clae_sdk.steering.ppo.PPOConfig` + :class:`~clae_sdk.rewards.RewardWeights` +
+:class:`~clae_sdk.steering.candidates.CandidateConfig` plus the behavior's task weights,
+``[eval]`` the arguments of :func:`~clae_sdk.steering.evaluate.evaluate_method` and the
+baseline constants of :class:`~clae_sdk.steering.method_specs.MethodSpec`. The seed and
+device of every stage come from ``[run]``, the policy from ``[policy]``; a new field of a
+stage config becomes a run-file field by itself.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from clae_sdk.runfile.fields import FieldSpec, dataclass_fields, signature_field
 from clae_sdk.sae.fit import DEFAULT_ARCHITECTURE, DEFAULT_D_SAE
 from clae_sdk.sae.training import SAETrainConfig
 from clae_sdk.steering.build import build_steering_env
+from clae_sdk.steering.candidates import CandidateConfig
 from clae_sdk.steering.env import SteeringEnvConfig
 from clae_sdk.steering.evaluate import evaluate_method
 from clae_sdk.steering.method_specs import MethodSpec, SweepSettings
@@ -123,7 +124,7 @@ MINIMUM = {
               "hidden": 1, "checkpoint_every": 1, "reward_scale": 0.0, "action_repeat": 1,
               "warm_start_episodes": 0, "warm_start_window": 1, "warm_start_lr": 0.0,
               "warm_start_clearance": 0.0, "warm_start_margin": 0.001,
-              "warm_start_lookahead": 0.0},
+              "warm_start_lookahead": 0.0, "candidates": 1, "select_episodes": 1},
     "eval": {"episodes": 1, "batch": 1, "num_drones": 1, "episode_seconds": 0.01,
              "ridge": 0.0, "sweep_episodes": 1},
 }
@@ -172,6 +173,7 @@ def _sections() -> dict[str, SectionSpec]:
                            *dataclass_fields(SteeringEnvConfig, exclude=RUN_WIDE),
                            *dataclass_fields(PPOConfig, exclude=RUN_WIDE),
                            *dataclass_fields(RewardWeights),
+                           *dataclass_fields(CandidateConfig),
                            _path("steering run directory (a 'clae steer train' output)")],
                  help="the steering policy (PPO in the steering env)",
                  dynamic="task_weights", dynamic_after="lambda_crash"),

@@ -5,7 +5,9 @@
 ``steer`` (:func:`~clae_sdk.steering.build.build_steering_env` +
 :func:`~clae_sdk.steering.ppo.train_ppo`, only when a closed-loop method is evaluated; for
 ``fine-tune`` / ``scratch``
-:func:`~clae_sdk.steering.policy_training.build_policy_training` instead) and
+:func:`~clae_sdk.steering.policy_training.build_policy_training` instead; with
+``steer.candidates`` > 1 once per seed and the best kept,
+:mod:`~clae_sdk.steering.candidates`) and
 one ``eval:<method>`` per method (:func:`~clae_sdk.steering.method_specs.evaluate_spec`).
 A stage is done when its ``marker`` exists (written last, atomically); a section with a
 ``path`` reuses that artifact instead, which must hold the same marker.
@@ -82,6 +84,46 @@ def select_latents(ctx: RunContext) -> None:
 
 
 def train_steering(ctx: RunContext) -> None:
+    """Train the run's steering policy into ``steer/``; with ``steer.candidates`` > 1 one
+    per seed into ``steer/candidates/`` (a finished one is not retrained) and keep the best
+    (:mod:`clae_sdk.steering.candidates`)."""
+    from clae_sdk.steering.candidates import (
+        CandidateConfig,
+        candidate_dir,
+        candidate_seeds,
+        keep_candidate,
+        select_candidate,
+    )
+    from clae_sdk.steering.sweep import SWEEP_SEED_OFFSET
+
+    cfg, marker = ctx.cfg, _steer_marker(ctx.cfg)
+    choice = pick(CandidateConfig, cfg.steer)
+    if choice.candidates <= 1:
+        _train_one(ctx, ctx.paths.steer, cfg.run.seed)
+        return
+    seeds = candidate_seeds(cfg.run.seed, choice.candidates)
+    for seed in seeds:
+        out = candidate_dir(ctx.paths.steer, seed)
+        if not (out / marker).exists():
+            _train_one(ctx, out, seed)
+    settings = cfg.eval
+    result = select_candidate(ctx.paths.steer, trained_methods(cfg)[0], seeds, ctx.behavior,
+                              cfg.policy.name, choice.select_episodes,
+                              settings.seed + SWEEP_SEED_OFFSET, batch=settings.batch,
+                              scenario=settings.scenario, device=ctx.device,
+                              num_drones=settings.num_drones,
+                              episode_seconds=settings.episode_seconds,
+                              progress=ctx.progress)
+    keep_candidate(ctx.paths.steer, result, marker.split("/")[0])
+    row = next(r for r in result.rows if r["seed"] == result.chosen)
+    print(f"steer: kept seed {int(result.chosen)} of {', '.join(map(str, seeds))} "
+          f"({result.metric} {row[result.metric]:.4g} on {result.episodes} sweep-world "
+          f"episodes; {'within' if result.feasible else 'outside'} the base's CF / SR limits)")
+
+
+def _train_one(ctx: RunContext, out: Path, seed: int) -> None:
+    """Train one steering policy (or, for ``fine-tune`` / ``scratch``, the navigation
+    policy) with ``seed`` into ``out``."""
     from clae_sdk.rewards import RewardWeights
     from clae_sdk.steering.build import build_steering_env, steer_record, write_steer_record
     from clae_sdk.steering.env import SteeringEnvConfig
@@ -90,14 +132,14 @@ def train_steering(ctx: RunContext) -> None:
     from clae_sdk.steering.ppo import PPOConfig, train_ppo
 
     cfg = ctx.cfg
-    run_wide = {"seed": cfg.run.seed, "device": cfg.run.device}
+    run_wide = {"seed": seed, "device": cfg.run.device}
     env_cfg = pick(SteeringEnvConfig, cfg.steer, **run_wide)
     weights = pick(RewardWeights, cfg.steer)
     ppo = pick(PPOConfig, cfg.steer, **run_wide)
     method, model = trained_methods(cfg)[0], None
     if method in TRAINED_POLICIES:
         env, model = build_policy_training(method, ctx.behavior, cfg.policy.name, env_cfg,
-                                           weights, cfg.run.seed, ppo.hidden, ppo.thrust_std)
+                                           weights, seed, ppo.hidden, ppo.thrust_std)
         record = training_record(env, method, cfg.policy.name)
     else:
         latents, option = ctx.latents()
@@ -105,10 +147,20 @@ def train_steering(ctx: RunContext) -> None:
                                  cfg.policy.name, env_cfg, weights, latents_option=option)
         record = steer_record(env, ctx.sae_dir, cfg.steer.edit, cfg.policy.name)
     record["task_weights"] = dict(cfg.steer.task_weights)
-    ctx.paths.steer.mkdir(parents=True, exist_ok=True)
-    write_steer_record(ctx.paths.steer, record, resume=ctx.resume)
-    train_ppo(env, ppo, run_dir=ctx.paths.steer, resume=ctx.resume, progress=ctx.progress,
-              model=model)
+    out.mkdir(parents=True, exist_ok=True)
+    write_steer_record(out, record, resume=ctx.resume)
+    train_ppo(env, ppo, run_dir=out, resume=ctx.resume, progress=ctx.progress, model=model)
+
+
+def _steer_marker(cfg: RunConfig) -> str:
+    """The file whose presence says a steering run is done: ``<artifact>/config.json``."""
+    from clae_sdk.steering.actor_critic import ActorCritic
+    from clae_sdk.steering.method_specs import TRAINED_POLICIES
+    from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
+
+    trained = trained_methods(cfg)[0]
+    made = PolicyActorCritic if trained in TRAINED_POLICIES else ActorCritic
+    return f"{made.artifact}/config.json"
 
 
 def evaluate(method: str) -> Callable[[RunContext], None]:
@@ -160,13 +212,8 @@ def stage_plan(cfg: RunConfig) -> list[Stage]:
             Stage("sae", "sae", lambda c: c.paths.sae, "cfg.json", train_sae),
             Stage("probe", "probe", lambda c: c.paths.probe, "", select_latents),
         ]
-    trained = trained_methods(cfg)
-    if trained:
-        from clae_sdk.steering.actor_critic import ActorCritic
-        from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
-
-        made = (PolicyActorCritic if trained[0] in TRAINED_POLICIES else ActorCritic).artifact
-        stages.append(Stage("steer", "steer", lambda c: c.paths.steer, f"{made}/config.json",
+    if trained_methods(cfg):
+        stages.append(Stage("steer", "steer", lambda c: c.paths.steer, _steer_marker(cfg),
                             train_steering))
     for method in cfg.eval.methods:
         stages.append(Stage(f"eval:{method}", "", lambda c, m=method: c.paths.eval(m), "",

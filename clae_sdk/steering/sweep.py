@@ -1,11 +1,14 @@
-"""Tuning a baseline's one constant (fixed-scalar ``alpha``, linear-probe ``eta``).
+"""Tuning one constant on the sweep worlds: a baseline's (fixed-scalar ``alpha``,
+linear-probe ``eta``) or the seed of a trained steering policy
+(:mod:`clae_sdk.steering.candidates`).
 
 Every value of a grid is evaluated with :func:`evaluate_method` on a small budget
 (``SWEEP_EPISODES = 100`` episodes) of worlds seeded with ``SWEEP_SEED``, one more than the
 evaluation seed, so the choice is not tuned on the worlds it is reported on. The chosen
 value has the best behavior metric (lowest by default: behavior metrics are errors) among
 the values whose collision-free rate is at most ``cf_tolerance`` (1 percentage point)
-below the base policy's on the same worlds; ties go to the smaller ``|value|``. Both grids
+below the base policy's on the same worlds (and, given ``sr_tolerance``, whose success rate
+is at most that below the base's); ties go to the smaller ``|value|``. Both grids
 contain 0, which is the base policy itself, so some value always qualifies.
 
 Grids: ``alpha`` in ``DEFAULT_ALPHAS`` (symmetric, for a unit-norm decoder direction;
@@ -48,21 +51,32 @@ class SweepResult:
     cf_tolerance: float = CF_TOLERANCE
     episodes: int = SWEEP_EPISODES
     seed: int = SWEEP_SEED
+    sr_tolerance: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
 def choose(rows: Sequence[dict[str, float]], parameter: str, metric: str, base_cf: float,
-           cf_tolerance: float = CF_TOLERANCE, maximize: bool = False) -> tuple[float, bool]:
-    """The best feasible value (module doc); with none feasible, the highest-CF value."""
+           cf_tolerance: float = CF_TOLERANCE, maximize: bool = False,
+           base_sr: float | None = None, sr_tolerance: float | None = None
+           ) -> tuple[float, bool]:
+    """The best feasible value (module doc; with ``sr_tolerance`` the success rate must
+    also be at most that below ``base_sr``); with none feasible, the value closest to the
+    limits (for CF alone: the highest-CF value)."""
     sign = -1.0 if maximize else 1.0
-    ok = [r for r in rows if r["collision_free_rate"] >= base_cf - cf_tolerance - 1e-12
-          and math.isfinite(r[metric])]
+
+    def shortfall(row: dict[str, float]) -> float:
+        short = max(0.0, base_cf - cf_tolerance - row["collision_free_rate"] - 1e-12)
+        if sr_tolerance is not None and base_sr is not None:
+            short += max(0.0, base_sr - sr_tolerance - row["success_rate"] - 1e-12)
+        return short
+
+    ok = [r for r in rows if shortfall(r) == 0.0 and math.isfinite(r[metric])]
     if ok:
         best = min(ok, key=lambda r: (sign * r[metric], abs(r[parameter])))
         return float(best[parameter]), True
-    best = max(rows, key=lambda r: (r["collision_free_rate"], -abs(r[parameter])))
+    best = min(rows, key=lambda r: (shortfall(r), abs(r[parameter])))
     return float(best[parameter]), False
 
 
@@ -70,11 +84,13 @@ def sweep_parameter(make: Callable[[float], SteeringMethod], parameter: str,
                     values: Sequence[float], behavior: str | Behavior, base: SteeringMethod,
                     metric: str | None = None, maximize: bool = False,
                     cf_tolerance: float = CF_TOLERANCE, episodes: int = SWEEP_EPISODES,
-                    seed: int = SWEEP_SEED, **evaluation: Any) -> SweepResult:
+                    seed: int = SWEEP_SEED, sr_tolerance: float | None = None,
+                    **evaluation: Any) -> SweepResult:
     """Evaluate ``make(value)`` for every value and ``base``; choose (module doc).
 
     ``metric``: the behavior metric to optimise (default: the first one the behavior
-    reports); ``evaluation``: other :func:`evaluate_method` arguments (batch, device...)."""
+    reports); ``sr_tolerance``: also keep the success rate within it of the base's;
+    ``evaluation``: other :func:`evaluate_method` arguments (batch, device...)."""
     if not values:
         raise ValueError(f"the {parameter} grid is empty")
     behavior = resolve_behavior(behavior)
@@ -89,9 +105,10 @@ def sweep_parameter(make: Callable[[float], SteeringMethod], parameter: str,
     rows = [{parameter: float(v), **evaluate_method(make(float(v)), behavior, **settings)}
             for v in values]
     chosen, feasible = choose(rows, parameter, metric, base_metrics["collision_free_rate"],
-                              cf_tolerance, maximize)
+                              cf_tolerance, maximize, base_metrics["success_rate"],
+                              sr_tolerance)
     return SweepResult(parameter, metric, chosen, feasible, base_metrics, rows, cf_tolerance,
-                       episodes, seed)
+                       episodes, seed, sr_tolerance)
 
 
 def sweep_alpha(make: Callable[[float], SteeringMethod], behavior: str | Behavior,

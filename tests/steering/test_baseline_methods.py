@@ -61,6 +61,17 @@ def test_choose_best_metric_within_one_point_of_base_cf():
     assert choose(rows[2:3], "alpha", "err", base_cf=0.90) == (-1.0, False)
 
 
+def test_choose_with_a_success_rate_limit_and_the_closest_when_none_is_within():
+    rows = [{"seed": 0.0, "collision_free_rate": 0.99, "success_rate": 0.93, "err": 0.1},
+            {"seed": 1.0, "collision_free_rate": 0.985, "success_rate": 0.975, "err": 0.2},
+            {"seed": 2.0, "collision_free_rate": 0.97, "success_rate": 0.98, "err": 0.05}]
+    limits = {"base_cf": 0.99, "base_sr": 0.985, "sr_tolerance": 0.02}
+    assert choose(rows, "seed", "err", base_cf=0.99) == (0.0, True)  # CF alone: seed 0
+    assert choose(rows, "seed", "err", **limits) == (1.0, True)  # seed 0 arrives too rarely
+    # none within both: seed 0 is 0.025 short of SR, seed 2 0.01 short of CF
+    assert choose([rows[0], rows[2]], "seed", "err", **limits) == (2.0, False)
+
+
 def test_sweeps_record_every_value_and_the_choice(policy, velocity, probe):
     sae = fused_sae(steps=50)
     result = sweep_alpha(lambda a: fixed_scalar_method(policy, POINT, sae, 3, a), velocity,
