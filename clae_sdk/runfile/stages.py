@@ -96,7 +96,7 @@ def train_steering(ctx: RunContext) -> None:
     )
     from clae_sdk.steering.sweep import SWEEP_SEED_OFFSET
 
-    cfg, marker = ctx.cfg, _steer_marker(ctx.cfg)
+    cfg, artifact = ctx.cfg, _steer_artifact(ctx.cfg)
     choice = pick(CandidateConfig, cfg.steer)
     if choice.candidates <= 1:
         _train_one(ctx, ctx.paths.steer, cfg.run.seed)
@@ -104,7 +104,7 @@ def train_steering(ctx: RunContext) -> None:
     seeds = candidate_seeds(cfg.run.seed, choice.candidates)
     for seed in seeds:
         out = candidate_dir(ctx.paths.steer, seed)
-        if not (out / marker).exists():
+        if not (out / _steer_marker(cfg)).exists():
             _train_one(ctx, out, seed)
     settings = cfg.eval
     result = select_candidate(ctx.paths.steer, trained_methods(cfg)[0], seeds, ctx.behavior,
@@ -114,7 +114,7 @@ def train_steering(ctx: RunContext) -> None:
                               num_drones=settings.num_drones,
                               episode_seconds=settings.episode_seconds,
                               progress=ctx.progress)
-    keep_candidate(ctx.paths.steer, result, marker.split("/")[0])
+    keep_candidate(ctx.paths.steer, result, artifact)
     row = next(r for r in result.rows if r["seed"] == result.chosen)
     print(f"steer: kept seed {int(result.chosen)} of {', '.join(map(str, seeds))} "
           f"({result.metric} {row[result.metric]:.4g} on {result.episodes} sweep-world "
@@ -152,15 +152,22 @@ def _train_one(ctx: RunContext, out: Path, seed: int) -> None:
     train_ppo(env, ppo, run_dir=out, resume=ctx.resume, progress=ctx.progress, model=model)
 
 
-def _steer_marker(cfg: RunConfig) -> str:
-    """The file whose presence says a steering run is done: ``<artifact>/config.json``."""
+def _steer_artifact(cfg: RunConfig) -> str:
+    """The directory a finished steering run holds, its ``config.json`` written last:
+    ``actor`` (a steering policy) or ``policy`` (``fine-tune`` / ``scratch``)."""
     from clae_sdk.steering.actor_critic import ActorCritic
     from clae_sdk.steering.method_specs import TRAINED_POLICIES
     from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
 
     trained = trained_methods(cfg)[0]
-    made = PolicyActorCritic if trained in TRAINED_POLICIES else ActorCritic
-    return f"{made.artifact}/config.json"
+    return (PolicyActorCritic if trained in TRAINED_POLICIES else ActorCritic).artifact
+
+
+def _steer_marker(cfg: RunConfig) -> str:
+    """The file whose presence says a steering run is done."""
+    from clae_sdk.steering.checkpoint import CONFIG_FILE
+
+    return f"{_steer_artifact(cfg)}/{CONFIG_FILE}"
 
 
 def evaluate(method: str) -> Callable[[RunContext], None]:

@@ -26,11 +26,10 @@ from pathlib import Path
 from clae_sdk.atomic import atomic_dir, atomic_write_text
 from clae_sdk.behavior import Behavior
 from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
-from clae_sdk.steering.sweep import SWEEP_EPISODES, SweepResult, sweep_parameter
+from clae_sdk.steering.sweep import SR_TOLERANCE, SWEEP_EPISODES, SweepResult, sweep_parameter
 
 CANDIDATES_DIR = "candidates"
 SELECTION_FILE = "selection.json"
-SR_TOLERANCE = 0.02
 
 
 @dataclass

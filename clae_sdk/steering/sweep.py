@@ -36,6 +36,7 @@ SWEEP_EPISODES = 100
 SWEEP_SEED_OFFSET = 1  # sweeps run on the worlds of the evaluation seed + 1
 SWEEP_SEED = DEFAULT_SEED + SWEEP_SEED_OFFSET
 CF_TOLERANCE = 0.01
+SR_TOLERANCE = 0.02  # the success-rate limit a choice may also keep (candidates.py)
 
 
 @dataclass

@@ -6,8 +6,8 @@ import pytest
 from runfile_helpers import set_field, write_run
 
 from clae_sdk.cli import main
-from clae_sdk.steering.candidates import SELECTION_FILE, SR_TOLERANCE
-from clae_sdk.steering.sweep import SWEEP_SEED, choose
+from clae_sdk.steering.candidates import SELECTION_FILE
+from clae_sdk.steering.sweep import SR_TOLERANCE, SWEEP_SEED, choose
 
 FILES = ["actor/config.json", "actor/actor.safetensors", "steer_config.json",
          "train_config.json", "scalars.csv", "checkpoint.pt"]
