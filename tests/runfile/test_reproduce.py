@@ -24,20 +24,22 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
-    # velocity edits 16 latents (docs/results.md), formation and stealth 8
-    assert (first.sae.d_sae, first.probe.k) == (120, 16 if behavior == "velocity" else 8)
-    # velocity: a 6-episode warm start in 0.3 s windows, stealth: 4 episodes in 0.5 s
-    # windows, both then one PPO update; formation: PPO only (docs/results.md)
-    budget = {"velocity": (6, 3, 8192), "stealth": (4, 5, 8192),
-              "formation": (0, 5, 1_500_000)}[behavior]
+    # velocity and formation edit 16 latents (docs/results.md), stealth 8
+    assert (first.sae.d_sae, first.probe.k) == (120, 8 if behavior == "stealth" else 16)
+    # warm starts, then one PPO update: velocity 6 episodes in 0.3 s windows, stealth 4 in
+    # 0.5 s windows, formation 4 in 0.3 s windows from three seeds, the best kept
+    budget = {"velocity": (6, 3, 8192, 1), "stealth": (4, 5, 8192, 1),
+              "formation": (4, 3, 8192, 3)}[behavior]
     steer = first.steer
-    assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps) == budget
+    assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps,
+            steer.candidates) == budget
     assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
     trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
-    assert len({(c.steer.warm_start_episodes, c.steer.total_steps) for c in trained}) == 1
+    assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates)
+                for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
     assert not any(tmp_path.iterdir())
@@ -122,8 +124,8 @@ def test_reproduce_names_the_behaviors_it_has(capsys):
 
 def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys):
     """``clae reproduce formation`` then ``ablations`` next to it (what ``all`` does): the
-    ablations read the formation run's activations, SAE and probe, and their table has one
-    labelled row per design."""
+    ablations read the formation run's activations and SAE, train their own CLAE policy,
+    and their table has one labelled row per design."""
     root = tmp_path / "rep"
     assert main(["reproduce", "formation", "--quick", "--out", str(root / "formation")]) == 0
     assert main(["reproduce", "ablations", "--quick", "--out", str(root / "ablations")]) == 0
@@ -138,7 +140,13 @@ def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys
     head = json.loads((root / "ablations" / "gaussian" / "steer" / "train_config.json")
                       .read_text())
     assert head["head"] == "gaussian"
-    assert not (root / "ablations" / "clae" / "steer").exists()  # the formation run's policy
+    # the ablations' own CLAE policy, trained as they are (PPO alone), on the formation SAE
+    clae = json.loads((root / "ablations" / "clae" / "steer" / "train_config.json").read_text())
+    assert (clae["head"], clae["warm_start_episodes"]) == ("beta", 0)
+    assert head["total_steps"] == clae["total_steps"]
+    assert json.loads((root / "ablations" / "gaussian" / "steer" / "steer_config.json")
+                      .read_text())["latents"] == json.loads(
+        (root / "ablations" / "clae" / "probe.json").read_text())["selected"]
     assert {p.name for p in (root / "formation" / "figures").glob("*.png")} == {
         "learning_curves.png", "top_down_square_to_square.png", "top_down_random_to_square.png"}
     for run in ("fine_tune", "scratch"):  # the base policy itself, trained at 100 Hz

@@ -7,8 +7,10 @@ import pytest
 
 from clae_sdk.cli import main
 from clae_sdk.shipping import shipped_run, shipped_steer_run
+from clae_sdk.steering.candidates import SELECTION_FILE
 from clae_sdk.steering.evaluate import resolve_behavior
 from clae_sdk.steering.method_specs import MethodSpec, evaluate_spec, spec_from_run
+from clae_sdk.steering.sweep import SR_TOLERANCE, SWEEP_SEED, choose
 
 SHIPPED = [b for b in ("formation", "stealth") if shipped_run(b, "clae") is not None]
 METRIC = {"formation": "formation_error", "stealth": "watchability"}
@@ -18,6 +20,23 @@ SHORT = {"episodes": 2, "seed": 1_000_003, "batch": 2, "episode_seconds": 3.0,
 
 def test_the_formation_artifacts_ship():
     assert "formation" in SHIPPED
+
+
+@pytest.mark.parametrize("method", ["clae", "multiplicative"])
+def test_the_shipped_formation_policies_are_the_best_of_three_seeds(method):
+    steer = shipped_steer_run("formation", method)
+    selection = json.loads((steer / SELECTION_FILE).read_text())
+    assert [row["seed"] for row in selection["rows"]] == [0.0, 1.0, 2.0]
+    assert (selection["seed"], selection["episodes"]) == (SWEEP_SEED, 200)
+    base = selection["base"]
+    # the kept one is inside the base's CF / SR limits on the sweep worlds, and the best
+    assert (selection["chosen"], selection["feasible"]) == choose(
+        selection["rows"], "seed", "formation_error", base["collision_free_rate"],
+        base_sr=base["success_rate"], sr_tolerance=SR_TOLERANCE)
+    assert selection["feasible"]
+    latents = json.loads((steer / "steer_config.json").read_text())["latents"]
+    assert latents == json.loads(shipped_run("formation", "clae").probe.read_text())["selected"]
+    assert len(latents) == 16
 
 
 @pytest.mark.parametrize("behavior", SHIPPED)
