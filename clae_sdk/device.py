@@ -1,6 +1,10 @@
-"""Choosing a torch device: CPU by default, CUDA when asked for and present."""
+"""Choosing a torch device: CPU by default, CUDA when asked for and present; and how many
+CPU threads torch uses."""
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import torch
 
@@ -20,3 +24,19 @@ def resolve_device(name: str = "cpu") -> torch.device:
     if name == "cpu":
         return torch.device("cpu")
     raise ClaeError(f"unknown device {name!r}; accepted: {', '.join(DEVICES)}")
+
+
+@contextmanager
+def torch_threads(threads: int) -> Iterator[None]:
+    """Run the block with ``threads`` torch CPU threads (0: leave torch's own setting), and
+    set back the count of before afterwards. Float sums are split by thread, so the same
+    seed trains the same weights only with the same count."""
+    if threads < 0:
+        raise ClaeError(f"threads must be >= 0 (0: torch's default), got {threads}")
+    before = torch.get_num_threads()
+    if threads:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

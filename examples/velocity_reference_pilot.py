@@ -16,6 +16,11 @@ gain, cancels the lag of its proportional loop behind a ramp.
     python examples/velocity_reference_pilot.py                 # 1000 episodes, ~4 min
     python examples/velocity_reference_pilot.py --episodes 64
     python examples/velocity_reference_pilot.py --feed-forward 0.25
+    python examples/velocity_reference_pilot.py --gain 1
+
+``--gain K`` raises the feedback instead, still without a preview: the controller is
+commanded ``v* + K (v* - v)``, its proportional loop's gain ``1 + K`` times the expert's,
+as a steering policy that pushes past ``v*`` by what is still missing would be.
 """
 
 from __future__ import annotations
@@ -39,14 +44,15 @@ COLUMNS = ("velocity_error", "velocity_error_x", "velocity_error_y", "velocity_e
 
 class ReferencePilot(SteeringMethod):
     """No policy: the expert's cascaded controller flies the behavior's ``v*`` (plus
-    ``feed_forward`` seconds of the planned trajectory's acceleration, where set)."""
+    ``feed_forward`` seconds of the planned trajectory's acceleration, and ``gain`` times
+    the velocity still missing, where set)."""
 
     name = "reference-pilot"
 
-    def __init__(self, feed_forward: float = 0.0) -> None:
+    def __init__(self, feed_forward: float = 0.0, gain: float = 0.0) -> None:
         self.pilot = ExpertPilot()
         self.behavior: Any = None
-        self.feed_forward = feed_forward
+        self.feed_forward, self.gain = feed_forward, gain
 
     def start(self, sim: Any, behavior: Behavior, context: Any) -> None:
         if not hasattr(behavior, "reference_velocity"):
@@ -59,10 +65,12 @@ class ReferencePilot(SteeringMethod):
         v_des = self.behavior.reference_velocity(state, context)
         if self.feed_forward:
             v_des = v_des + self.feed_forward * context.plan.acceleration(state.time, v_des)
+        if self.gain:
+            v_des = v_des + self.gain * (v_des - state.vel)
         return self.pilot.track(obs, v_des)
 
 
-def compare(episodes: int, device: str = "cpu", feed_forward: float = 0.0,
+def compare(episodes: int, device: str = "cpu", feed_forward: float = 0.0, gain: float = 0.0,
             **settings: Any) -> dict[str, dict[str, float]]:
     """The base policy's and the reference pilot's metrics on the same ``episodes``
     (``settings``: more arguments of ``evaluate_method``, e.g. ``batch``)."""
@@ -70,7 +78,7 @@ def compare(episodes: int, device: str = "cpu", feed_forward: float = 0.0,
     base = BaseMethod(load_policy_spec("base", device))
     return {method.name: evaluate_method(method, behavior, episodes, device=device,
                                          **settings)
-            for method in (base, ReferencePilot(feed_forward))}
+            for method in (base, ReferencePilot(feed_forward, gain))}
 
 
 def main() -> None:
@@ -79,10 +87,14 @@ def main() -> None:
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto")
     parser.add_argument("--feed-forward", type=float, default=0.0, metavar="TAU",
                         help="seconds of the planned acceleration added to v* (default 0)")
+    parser.add_argument("--gain", type=float, default=0.0, metavar="K",
+                        help="command v* + K (v* - v): more feedback, no preview (default 0)")
     args = parser.parse_args()
-    results = compare(args.episodes, str(resolve_device(args.device)), args.feed_forward)
+    results = compare(args.episodes, str(resolve_device(args.device)), args.feed_forward,
+                      args.gain)
     print(f"velocity behavior, {args.episodes} evaluation episodes"
-          + (f", feed-forward {args.feed_forward} s" if args.feed_forward else ""))
+          + (f", feed-forward {args.feed_forward} s" if args.feed_forward else "")
+          + (f", gain {args.gain}" if args.gain else ""))
     print(f"{'method':<16}" + "".join(f"{c:>21}" for c in COLUMNS))
     for name, metrics in results.items():
         print(f"{name:<16}" + "".join(f"{metrics[c]:>21.4f}" for c in COLUMNS))

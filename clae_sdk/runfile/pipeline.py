@@ -24,7 +24,7 @@ from clae_sdk.runfile.context import RunContext
 from clae_sdk.runfile.render import config_toml
 from clae_sdk.runfile.stages import Stage, stage_plan
 
-MAY_CHANGE_ON_RESUME = {("run", "out"), ("run", "device")}
+MAY_CHANGE_ON_RESUME = {("run", "out"), ("run", "device"), ("run", "threads")}
 Echo = Callable[[str], None]
 
 
@@ -127,6 +127,7 @@ def run_stage(ctx: RunContext, stage: Stage, log: StageLog, echo: Echo, label: s
 def run_pipeline(cfg: RunConfig, resume: bool = False, progress: bool = True,
                  echo: Echo = print) -> dict[str, Any]:
     """Run every stage of ``cfg`` into ``cfg.run.out``; returns the ``metrics.json`` summary."""
+    from clae_sdk.device import torch_threads
     from clae_sdk.runfile.report import write_report
 
     ctx = RunContext(cfg, resume, progress)
@@ -134,10 +135,11 @@ def run_pipeline(cfg: RunConfig, resume: bool = False, progress: bool = True,
     log = StageLog(ctx)
     plan = stage_plan(cfg)
     echo(f"run {cfg.run.name!r} ({cfg.source}) -> {ctx.paths.root}")
-    for i, stage in enumerate(plan, 1):
-        run_stage(ctx, stage, log, echo, f"[{i}/{len(plan)}]")
-        if stage.name == "sae":
-            _after_sae(ctx)
+    with torch_threads(cfg.run.threads):
+        for i, stage in enumerate(plan, 1):
+            run_stage(ctx, stage, log, echo, f"[{i}/{len(plan)}]")
+            if stage.name == "sae":
+                _after_sae(ctx)
     summary = write_report(ctx, log.invocations[-1]["stages"])
     echo(f"run {cfg.run.name!r}: summary in {ctx.paths.metrics}")
     return summary

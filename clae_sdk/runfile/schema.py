@@ -64,6 +64,9 @@ HELP = {
     "run": {"name": "run name (default: the file's stem)",
             "seed": "seed of collection, SAE training, the steering env and PPO",
             "device": "cpu, cuda or auto, for every stage",
+            "threads": "torch CPU threads for every stage (0: torch's default, one per "
+                       "core); the shipped artifacts were made with 2, and another count "
+                       "sums floats in another order and trains other weights",
             "out": "run directory (default: runs/NAME; clae run --out overrides it)"},
     "policy": {"name": "registered policy with an intervention point, or a checkpoint dir"},
     "collect": {"scenario": "registered scenario of the rollouts",
@@ -115,6 +118,7 @@ BASIS_HELP = {"apply_b_dec_to_input": "subtract b_dec from the input before enco
               "l1_coefficient": "weight of the decoder-norm-weighted L1 penalty",
               "k": "latents kept active per input"}
 MINIMUM = {
+    "run": {"threads": 0},
     "collect": {"steps": 1, "envs": 1, "drones": 1, "every": 1, "episode_seconds": 0.01},
     "sae": {"d_sae": 1, "steps": 1, "batch_size": 1, "lr": 0.0, "l1_warm_up_steps": 0,
             "dead_feature_window": 0, "downstream_weight": 0.0},
@@ -145,8 +149,8 @@ def _sections() -> dict[str, SectionSpec]:
                               "sweep_episodes")
     sections = [
         _section("run", [FieldSpec("name", str, ""), by_name["seed"], by_name["device"],
-                         FieldSpec("out", str, "")],
-                 help="the run: name, seed, device, output directory"),
+                         FieldSpec("threads", int, 2), FieldSpec("out", str, "")],
+                 help="the run: name, seed, device, torch threads, output directory"),
         _section("policy", [_renamed(by_name["policy"], "name")],
                  help="the frozen base policy"),
         _section("collect", [s for s in collect if s.name in (

@@ -4,6 +4,7 @@ import json
 import shutil
 
 import pytest
+import torch
 from runfile_helpers import set_field, write_run
 
 from clae_sdk.cli import main
@@ -101,6 +102,26 @@ def test_a_run_saved_before_a_new_field_resumes_with_the_field_at_its_default(ti
     config.write_text("".join(kept))
     with pytest.raises(ClaeError, match="steer.warm_start_episodes: None -> 2"):
         run_pipeline(load_run_config(changed, out=old), resume=True)
+
+
+def test_every_stage_runs_with_the_runs_torch_threads(tmp_path, monkeypatch):
+    """``run.threads`` is the torch thread count of every stage (the same seed trains the
+    same weights only with the same count), and the caller's count comes back after."""
+    import clae_sdk.runfile.pipeline as pipeline
+
+    seen, real = [], pipeline.run_stage
+    monkeypatch.setattr(pipeline, "run_stage", lambda ctx, stage, *rest: (
+        seen.append((stage.name, torch.get_num_threads())), real(ctx, stage, *rest)))
+    before = torch.get_num_threads()
+    threads = 3 if before != 3 else 2  # not the count the test started with
+    text = set_field(write_run(tmp_path / "x.toml").read_text(), "run", "threads",
+                     str(threads))
+    path = write_run(tmp_path / "pinned.toml", text=text)
+    run_pipeline(load_run_config(path, out=tmp_path / "pinned"), progress=False, echo=str)
+    assert [name for name, _ in seen][:4] == ["collect", "sae", "probe", "steer"]
+    assert {count for _, count in seen} == {threads}
+    assert torch.get_num_threads() == before
+    assert f"threads = {threads}" in (tmp_path / "pinned" / "config.toml").read_text()
 
 
 def test_reused_artifacts_and_a_late_latent_check(tiny_run, tmp_path, capsys):

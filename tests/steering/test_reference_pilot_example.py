@@ -36,6 +36,16 @@ def test_a_preview_of_the_planned_acceleration_tracks_closer_still(example) -> N
     assert ahead["velocity_error"] < 0.8 * plain["velocity_error"]
 
 
+def test_more_feedback_without_a_preview_tracks_closer_too(example) -> None:
+    """Commanded ``v* + K (v* - v)`` (its velocity loop's gain doubled, still no preview)
+    the pilot tracks well below the pilot handed ``v*``, and crashes no more."""
+    settings = {"batch": 4, "episode_seconds": 5.0, "progress": False}
+    plain = example["compare"](4, **settings)["reference-pilot"]
+    stiffer = example["compare"](4, gain=1.0, **settings)["reference-pilot"]
+    assert stiffer["velocity_error"] < 0.8 * plain["velocity_error"]
+    assert stiffer["collision_free_rate"] >= plain["collision_free_rate"]
+
+
 def test_a_behavior_without_a_reference_velocity_is_refused(example) -> None:
     from clae_sdk.plugins import get_registry
 
