@@ -24,11 +24,12 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
-    # velocity and formation edit 16 latents (docs/results.md), stealth 8
-    assert (first.sae.d_sae, first.probe.k) == (120, 8 if behavior == "stealth" else 16)
+    # every behavior edits 16 latents (docs/results.md)
+    assert (first.sae.d_sae, first.probe.k) == (120, 16)
     # warm starts, then one PPO update: velocity 6 episodes in 0.3 s windows, stealth 4 in
-    # 0.5 s windows, formation 4 in 0.3 s windows from three seeds, the best kept
-    budget = {"velocity": (6, 3, 8192, 1), "stealth": (4, 5, 8192, 1),
+    # 0.5 s windows from six seeds, formation 4 in 0.3 s windows from three seeds, the best
+    # kept
+    budget = {"velocity": (6, 3, 8192, 1), "stealth": (4, 5, 8192, 6),
               "formation": (4, 3, 8192, 3)}[behavior]
     steer = first.steer
     assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps,

@@ -23,19 +23,23 @@ def test_the_formation_artifacts_ship():
 
 
 @pytest.mark.parametrize("method", ["clae", "multiplicative"])
-def test_the_shipped_formation_policies_are_the_best_of_three_seeds(method):
-    steer = shipped_steer_run("formation", method)
+@pytest.mark.parametrize("behavior", ["formation", "stealth"])
+def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
+    """Formation keeps the best of three seeds inside the base's CF / SR limits on the
+    sweep worlds, stealth the one of six nearest them (docs/results.md)."""
+    steer = shipped_steer_run(behavior, method)
     selection = json.loads((steer / SELECTION_FILE).read_text())
-    assert [row["seed"] for row in selection["rows"]] == [0.0, 1.0, 2.0]
+    seeds = {"formation": 3, "stealth": 6}[behavior]
+    assert [row["seed"] for row in selection["rows"]] == [float(s) for s in range(seeds)]
     assert (selection["seed"], selection["episodes"]) == (SWEEP_SEED, 200)
     base = selection["base"]
-    # the kept one is inside the base's CF / SR limits on the sweep worlds, and the best
     assert (selection["chosen"], selection["feasible"]) == choose(
-        selection["rows"], "seed", "formation_error", base["collision_free_rate"],
+        selection["rows"], "seed", METRIC[behavior], base["collision_free_rate"],
         base_sr=base["success_rate"], sr_tolerance=SR_TOLERANCE)
-    assert selection["feasible"]
+    if behavior == "formation":
+        assert selection["feasible"]
     latents = json.loads((steer / "steer_config.json").read_text())["latents"]
-    assert latents == json.loads(shipped_run("formation", "clae").probe.read_text())["selected"]
+    assert latents == json.loads(shipped_run(behavior, "clae").probe.read_text())["selected"]
     assert len(latents) == 16
 
 
