@@ -38,10 +38,11 @@ class RecordedEdits(SteeringMethod):
         self.method.start(sim, behavior, context)
 
     def actions(self, obs: torch.Tensor, state: Any, context: Any) -> torch.Tensor:
-        decides = self.method.tick % self.method.action_repeat == 0
+        before = self.method.held
         actions = self.method.actions(obs, state, context)
-        if decides and self.method.held is not None:
-            self.edits.append(self.method.held.reshape(-1, self.method.held.shape[-1]).cpu())
+        held = self.method.held
+        if held is not None and held is not before:  # a new decision, not a held one
+            self.edits.append(held.reshape(-1, held.shape[-1]).cpu())
         return actions
 
     def config(self) -> dict[str, Any]:

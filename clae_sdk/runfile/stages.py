@@ -90,10 +90,10 @@ def train_steering(ctx: RunContext) -> None:
     from clae_sdk.steering.candidates import (
         CandidateConfig,
         candidate_dir,
-        candidate_seeds,
         keep_candidate,
         select_candidate,
     )
+    from clae_sdk.steering.method_specs import SweepSettings
     from clae_sdk.steering.sweep import SWEEP_SEED_OFFSET
 
     cfg, artifact = ctx.cfg, _steer_artifact(ctx.cfg)
@@ -101,19 +101,16 @@ def train_steering(ctx: RunContext) -> None:
     if choice.candidates <= 1:
         _train_one(ctx, ctx.paths.steer, cfg.run.seed)
         return
-    seeds = candidate_seeds(cfg.run.seed, choice.candidates)
+    seeds = list(range(cfg.run.seed, cfg.run.seed + choice.candidates))
     for seed in seeds:
         out = candidate_dir(ctx.paths.steer, seed)
         if not (out / _steer_marker(cfg)).exists():
             _train_one(ctx, out, seed)
-    settings = cfg.eval
+    # the sweep worlds of the run's evaluation: its batch, scenario, drones and length
+    sweep = pick(SweepSettings, cfg.eval, episodes=choice.select_episodes,
+                 seed=cfg.eval.seed + SWEEP_SEED_OFFSET, progress=ctx.progress)
     result = select_candidate(ctx.paths.steer, trained_methods(cfg)[0], seeds, ctx.behavior,
-                              cfg.policy.name, choice.select_episodes,
-                              settings.seed + SWEEP_SEED_OFFSET, batch=settings.batch,
-                              scenario=settings.scenario, device=ctx.device,
-                              num_drones=settings.num_drones,
-                              episode_seconds=settings.episode_seconds,
-                              progress=ctx.progress)
+                              cfg.policy.name, sweep, ctx.device)
     keep_candidate(ctx.paths.steer, result, artifact)
     row = next(r for r in result.rows if r["seed"] == result.chosen)
     print(f"steer: kept seed {int(result.chosen)} of {', '.join(map(str, seeds))} "

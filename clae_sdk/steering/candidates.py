@@ -20,12 +20,12 @@ from __future__ import annotations
 import json
 import shutil
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from clae_sdk.atomic import atomic_dir, atomic_write_text
 from clae_sdk.behavior import Behavior
-from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
+from clae_sdk.steering.method_specs import MethodSpec, SweepSettings, build_method, spec_from_run
 from clae_sdk.steering.sweep import SR_TOLERANCE, SWEEP_EPISODES, SweepResult, sweep_parameter
 
 CANDIDATES_DIR = "candidates"
@@ -43,22 +43,15 @@ class CandidateConfig:
     """sweep-world episodes each candidate is evaluated on to choose one"""
 
 
-def candidate_seeds(seed: int, count: int) -> list[int]:
-    """The seeds of ``count`` candidates starting at ``seed``."""
-    return [seed + i for i in range(count)]
-
-
 def candidate_dir(steer: Path, seed: int) -> Path:
     """Where the candidate of ``seed`` is trained."""
     return Path(steer) / CANDIDATES_DIR / f"seed_{seed}"
 
 
 def select_candidate(steer: Path, method: str, seeds: list[int], behavior: Behavior,
-                     policy: str, episodes: int, seed: int, **evaluation) -> SweepResult:
+                     policy: str, sweep: SweepSettings, device: str = "cpu") -> SweepResult:
     """Evaluate the candidates of ``seeds`` (trained in :func:`candidate_dir`) and the base
-    policy on ``episodes`` episodes of the worlds of ``seed`` (the sweep seed) and choose
-    one (module doc). ``evaluation``: other :func:`evaluate_method` arguments."""
-    device = evaluation.get("device", "cpu")
+    policy on the sweep worlds and budget of ``sweep`` and choose one (module doc)."""
 
     def make(value: float):
         spec = spec_from_run(MethodSpec(method=method, policy=policy),
@@ -67,8 +60,7 @@ def select_candidate(steer: Path, method: str, seeds: list[int], behavior: Behav
 
     base, _ = build_method(MethodSpec(method="base", policy=policy), behavior, device)
     return sweep_parameter(make, "seed", [float(s) for s in seeds], behavior, base,
-                           episodes=episodes, seed=seed, sr_tolerance=SR_TOLERANCE,
-                           **evaluation)
+                           sr_tolerance=SR_TOLERANCE, device=device, **asdict(sweep))
 
 
 def keep_candidate(steer: Path, result: SweepResult, marker: str) -> Path:
