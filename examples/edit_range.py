@@ -9,6 +9,10 @@ whose edits sit at the bounds is held back by the box; one well inside it is not
     python examples/edit_range.py                                   # velocity, 32 episodes
     python examples/edit_range.py --behavior stealth
     python examples/edit_range.py --behavior velocity --run runs/my_run/steer --episodes 8
+    python examples/edit_range.py --scale 2 --episodes 64
+
+``--scale S`` flies every decided edit ``S`` times as far from the identity edit (clamped
+to the box): whether the policy would track better with larger edits of the same shape.
 """
 
 from __future__ import annotations
@@ -49,17 +53,36 @@ class RecordedEdits(SteeringMethod):
         return self.method.config()
 
 
-def edit_range(behavior_name: str, run: Path, episodes: int, **settings: Any
-               ) -> dict[str, Any]:
+class ScaledActor:
+    """A steering policy whose edits are ``scale`` times as far from ``identity`` as
+    ``actor``'s, clamped to ``[low, high]``."""
+
+    def __init__(self, actor: Any, identity: torch.Tensor, low: torch.Tensor,
+                 high: torch.Tensor, scale: float) -> None:
+        self.actor, self.identity, self.low, self.high, self.scale = (
+            actor, identity, low, high, scale)
+
+    def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
+        params = self.actor.act(obs, deterministic=deterministic)
+        return (self.identity + self.scale * (params - self.identity)).clamp(self.low,
+                                                                             self.high)
+
+
+def edit_range(behavior_name: str, run: Path, episodes: int, scale: float = 1.0,
+               **settings: Any) -> dict[str, Any]:
     """The run's metrics on ``episodes`` episodes and, per latent, how its edits use the box:
     ``latents``, ``mean`` [P] (each parameter's mean), ``mean_abs`` [P], ``at_low`` and
     ``at_high`` [P] (the shares of decisions within ``AT_BOUND`` of the box's width of its
-    low and of its high bound)."""
+    low and of its high bound); ``scale``: the edits flown ``scale`` times as far from
+    the identity (:class:`ScaledActor`)."""
     behavior = resolve_behavior(behavior_name)
     spec = spec_from_run(MethodSpec(method="clae"), run, behavior_name)
     method, _ = build_method(spec, behavior)
     if not isinstance(method, ClosedLoopMethod):
         raise ClaeError(f"{run} is not a closed-loop steering run")
+    if scale != 1.0:
+        box = method.observation
+        method.actor = ScaledActor(method.actor, box.identity, box.low, box.high, scale)
     recorded = RecordedEdits(method)
     metrics = evaluate_method(recorded, behavior, episodes, **settings)
     edits = torch.cat(recorded.edits)
@@ -78,15 +101,19 @@ def main() -> None:
     parser.add_argument("--run", type=Path, default=None,
                         help="steering run directory (default: the shipped clae policy's)")
     parser.add_argument("--episodes", type=int, default=32)
+    parser.add_argument("--scale", type=float, default=1.0,
+                        help="fly the edits this many times as far from the identity")
     args = parser.parse_args()
     run = args.run or Path(__file__).resolve().parents[1] / (
         f"clae_sdk/artifacts/{args.behavior}/clae/steer")
-    out = edit_range(args.behavior, run, args.episodes)
+    out = edit_range(args.behavior, run, args.episodes, args.scale)
     k = len(out["latents"])
     print(f"{args.behavior}, {run}: {out['decisions']} decisions on {args.episodes} episodes; "
           f"box gains [{float(out['low'][0]):g}, {float(out['high'][0]):g}]"
           + (f", offsets [{float(out['low'][k]):g}, {float(out['high'][k]):g}]"
-             if out["low"].numel() > k else ""))
+             if out["low"].numel() > k else "")
+          + (f", edits scaled by {args.scale:g}" if args.scale != 1.0 else ""))
+    print(", ".join(f"{name} {value:.4g}" for name, value in out["metrics"].items()))
     offsets = out["low"].numel() > k
     print(f"{'latent':>8}{'mean gain':>11}{'at low':>9}{'at high':>9}"
           + (f"{'mean |offset|':>15}{'at low':>9}{'at high':>9}" if offsets else ""))
