@@ -24,6 +24,7 @@ import torch
 from clae_sdk.steering.build import build_steering_env, probe_latents
 from clae_sdk.steering.env import SteeringEnvConfig
 
+EPISODE_DECISIONS = 150  # 15 s episodes, one decision per 10 simulator steps
 SHIPPED = Path(__file__).resolve().parents[1] / "clae_sdk/artifacts/velocity/clae"
 
 
@@ -73,6 +74,12 @@ def main() -> None:
     parser.add_argument("--envs", type=int, default=16)
     parser.add_argument("--top", type=int, default=8, help="latents listed per axis")
     args = parser.parse_args()
+    if args.hold < 1 or args.envs < 1 or any(t < 0 for t in args.at):
+        parser.error(f"--hold and --envs must be >= 1 and --at >= 0, got --hold {args.hold}, "
+                     f"--envs {args.envs}, --at {' '.join(map(str, args.at))}")
+    if max(args.at) + args.hold >= EPISODE_DECISIONS:
+        parser.error(f"--at {max(args.at)} plus --hold {args.hold} decisions reach the end of "
+                     f"the episode ({EPISODE_DECISIONS} decisions: 15 s at 10 Hz)")
     from clae_sdk.sae.io import load_sae
 
     every = list(range(load_sae(args.sae, "cpu").d_sae))
