@@ -8,7 +8,9 @@ Phases (every drone in parallel; the safety checks and the telemetry run through
    failure: nothing takes off. From here to the end the heartbeat runs (``Heartbeat``: the
    firmware lands a drone on its own when it stops).
 2. **take-off**: high-level ``takeoff(height, takeoff_seconds)``, resent to a drone whose
-   estimate has not started to climb; a drone still below half the height
+   estimate has not started to climb (every 1/8 of the take-off time, ``TAKEOFF_SENDS``
+   sends at most: a link that loses 20 % of its packets loses all 8 once in 400,000
+   take-offs); a drone still below half the height
    ``CLIMB_GRACE`` (1 s) after the end is excluded (and landed) instead of being handed to
    CLAE. Drones with an airborne ``start`` (z > 0) then fly there (``go_to`` in
    ``position_seconds``, heading kept).
@@ -46,6 +48,7 @@ from clae_hw.bridge.swarmfile import FlightSettings, SwarmSpec
 TICK = 0.01
 LANDED_Z = 0.1       # m: a drone this low (fresh estimate) is down
 CLIMBED = 0.5        # fraction of the take-off height that counts as airborne
+TAKEOFF_SENDS = 8    # take-off commands at most per drone, one each 1/8 of the take-off time
 CLIMB_GRACE = 1.0    # s past the take-off time a drone still below CLIMBED may take to get there
 DESCENT = 0.02       # m: a landing drone that dropped less than this per check gets it again
 
@@ -258,22 +261,23 @@ class Flight:
 
     def _takeoff(self) -> bool:
         height, duration = self.settings.height, self.settings.takeoff_seconds
-        sent: dict[int, int] = {}
         for drone in self.active:
             commands.takeoff(drone.cf, height, duration)
-            sent[drone.index] = 1
         self.event(None, "takeoff", f"take-off to {height:g} m in {duration:g} s "
                                     f"({len(self.active)} drones)")
         start_z = {d.index: _z(d) for d in self.active}
-        end = time.monotonic() + duration
+        now = time.monotonic()
+        end, gap = now + duration, duration / TAKEOFF_SENDS
+        sent = {d.index: (1, now) for d in self.active}  # sends so far, the last one's time
         while time.monotonic() < end and not self.abort.is_set():
             self._tick()
-            elapsed = duration - (end - time.monotonic())
+            now = time.monotonic()
             for drone in list(self.active):  # resend to a drone that has not started to climb
-                if elapsed > 0.25 * duration * sent[drone.index] and sent[drone.index] < 4 \
+                count, last = sent[drone.index]
+                if count < TAKEOFF_SENDS and now - last >= gap \
                         and _z(drone) - start_z[drone.index] < 0.05 * height:
-                    commands.takeoff(drone.cf, height, max(end - time.monotonic(), 0.2))
-                    sent[drone.index] += 1
+                    commands.takeoff(drone.cf, height, max(end - now, 0.2))
+                    sent[drone.index] = (count + 1, now)
             time.sleep(TICK)
 
         def low() -> list[Drone]:
