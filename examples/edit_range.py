@@ -24,6 +24,7 @@ from typing import Any
 import torch
 
 from clae_sdk.errors import ClaeError
+from clae_sdk.steering.env import SteeringObservation
 from clae_sdk.steering.evaluate import evaluate_method, resolve_behavior
 from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
 from clae_sdk.steering.methods import ClosedLoopMethod, SteeringMethod
@@ -54,18 +55,15 @@ class RecordedEdits(SteeringMethod):
 
 
 class ScaledActor:
-    """A steering policy whose edits are ``scale`` times as far from ``identity`` as
-    ``actor``'s, clamped to ``[low, high]``."""
+    """A steering policy whose edits are ``scale`` times as far from the identity edit of
+    ``box`` (its :class:`SteeringObservation`) as ``actor``'s, clamped to the box."""
 
-    def __init__(self, actor: Any, identity: torch.Tensor, low: torch.Tensor,
-                 high: torch.Tensor, scale: float) -> None:
-        self.actor, self.identity, self.low, self.high, self.scale = (
-            actor, identity, low, high, scale)
+    def __init__(self, actor: Any, box: SteeringObservation, scale: float) -> None:
+        self.actor, self.box, self.scale = actor, box, scale
 
     def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
-        params = self.actor.act(obs, deterministic=deterministic)
-        return (self.identity + self.scale * (params - self.identity)).clamp(self.low,
-                                                                             self.high)
+        params, box = self.actor.act(obs, deterministic=deterministic), self.box
+        return (box.identity + self.scale * (params - box.identity)).clamp(box.low, box.high)
 
 
 def edit_range(behavior_name: str, run: Path, episodes: int, scale: float = 1.0,
@@ -81,8 +79,7 @@ def edit_range(behavior_name: str, run: Path, episodes: int, scale: float = 1.0,
     if not isinstance(method, ClosedLoopMethod):
         raise ClaeError(f"{run} is not a closed-loop steering run")
     if scale != 1.0:
-        box = method.observation
-        method.actor = ScaledActor(method.actor, box.identity, box.low, box.high, scale)
+        method.actor = ScaledActor(method.actor, method.observation, scale)
     recorded = RecordedEdits(method)
     metrics = evaluate_method(recorded, behavior, episodes, **settings)
     edits = torch.cat(recorded.edits)

@@ -21,10 +21,12 @@ from typing import Any
 
 import torch
 
+from clae_sdk.sim.params import SimConfig
 from clae_sdk.steering.build import build_steering_env, probe_latents
 from clae_sdk.steering.env import SteeringEnvConfig
 
-EPISODE_DECISIONS = 150  # 15 s episodes, one decision per 10 simulator steps
+ACTION_REPEAT = 10  # simulator steps per decision, as the shipped velocity runs
+EPISODE_DECISIONS = SimConfig().episode_steps // ACTION_REPEAT  # 150 in 15 s
 SHIPPED = Path(__file__).resolve().parents[1] / "clae_sdk/artifacts/velocity/clae"
 
 
@@ -34,7 +36,7 @@ def latent_effect(sae: str | Path, latents: Sequence[int], starts: Sequence[int]
     at either bound of the affine box for ``hold`` decisions, from every start decision in
     ``starts`` of the base policy's flight (module doc)."""
     config = SteeringEnvConfig(num_envs=envs, noise=False, splice="error_preserving",
-                               action_repeat=10)
+                               action_repeat=ACTION_REPEAT)
     env = build_steering_env(sae, list(latents), "velocity", "affine", config=config)
     k = len(latents)
     unedited = env.identity.expand(env.num_agents, -1).clone()
@@ -79,7 +81,7 @@ def main() -> None:
                      f"--envs {args.envs}, --at {' '.join(map(str, args.at))}")
     if max(args.at) + args.hold >= EPISODE_DECISIONS:
         parser.error(f"--at {max(args.at)} plus --hold {args.hold} decisions reach the end of "
-                     f"the episode ({EPISODE_DECISIONS} decisions: 15 s at 10 Hz)")
+                     f"the episode ({EPISODE_DECISIONS} decisions)")
     from clae_sdk.sae.io import load_sae
 
     every = list(range(load_sae(args.sae, "cpu").d_sae))

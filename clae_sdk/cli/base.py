@@ -34,17 +34,16 @@ def train(
                     "same seed and thread count give the same weights.")] = 1,
 ) -> None:
     """Train the attention base policy by DAgger; writes OUT/policy and training curves."""
-    import torch
 
-    from clae_sdk.device import resolve_device
+    from clae_sdk.device import resolve_device, torch_threads
     from clae_sdk.policies.dagger import train_base_policy
     from clae_sdk.policies.plots import plot_training
 
     cfg = dataclasses.replace(_DEFAULTS, seed=seed, iterations=iterations, envs=envs,
                               episode_seconds=episode_seconds, epochs=epochs,
                               eval_episodes=eval_episodes, device=str(resolve_device(device)))
-    torch.set_num_threads(threads)
-    history = train_base_policy(out, cfg, resume=resume)
+    with torch_threads(threads):
+        history = train_base_policy(out, cfg, resume=resume)
     plot_training(history, out / "training_curves.png")
     if ship:
         shutil.copytree(out / "policy", SHIPPED_DIR, dirs_exist_ok=True)
