@@ -24,6 +24,10 @@ class Behavior(ABC):
     keyword ``generator`` gets the run's CPU ``torch.Generator`` (see :func:`reset_behavior`),
     which makes its draws reproducible and resumable.
 
+    Optional: ``teacher_thrusts(state, obs, context)`` returns the ``envs x robots x 4``
+    thrusts the behavior would like each robot to fly; a steering run with
+    ``distill_episodes`` fits its edits to them first (:mod:`clae_sdk.steering.distill`).
+
     ``demo_scenarios``: the scenarios ``clae demo`` draws (empty: ``scenario`` alone).
 
     ``metrics_streamable`` (default True) says every value of ``metrics`` is a mean over

@@ -6,7 +6,9 @@ agents that all act with one shared :class:`ActorCritic`. Each update collects
 ``done``), and runs ``update_epochs`` epochs of ``num_minibatches`` clipped-surrogate
 minibatch steps. ``global_step`` counts agent-steps (env steps x agents). With
 ``warm_start_episodes`` a fresh run first warm-starts the actor on the reward's gradient
-through the env (:mod:`clae_sdk.steering.warm_start`).
+through the env (:mod:`clae_sdk.steering.warm_start`), and before that, with
+``distill_episodes``, fits it to edits that fly the behavior's teacher
+(:mod:`clae_sdk.steering.distill`).
 
 With a ``run_dir`` the trainer writes ``train_config.json``, ``scalars.csv`` (one row per
 update), ``checkpoint.pt`` (every ``checkpoint_every`` updates and at the end),
@@ -38,6 +40,7 @@ from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
 from clae_sdk.progress import progress_bar
 from clae_sdk.steering.actor_critic import ActorCritic, PPOModel
+from clae_sdk.steering.distill import distill
 from clae_sdk.steering.env_protocol import BatchedEnv
 from clae_sdk.steering.scalars import append_scalars, plot_scalars, write_scalars
 from clae_sdk.steering.warm_start import warm_start
@@ -98,6 +101,15 @@ class PPOConfig:
     thrust_std: float = 0.1
     """fine-tune / scratch: the starting standard deviation of the Gaussian on each thrust
     (in the thrusts' [-1, 1] units)"""
+    distill_episodes: int = 0
+    """episodes of distillation before the warm start: the deterministic action fitted to
+    the edits that fly the behavior's teacher thrusts (``distill.py``; 0: none)"""
+    distill_iters: int = 60
+    """Adam steps of each decision's edit fitted to the teacher's thrusts"""
+    distill_lr: float = 0.02
+    """Adam learning rate of those edit fits"""
+    distill_epochs: int = 4
+    """passes over the distillation's data set after each of its episodes"""
     warm_start_episodes: int = 0
     """episodes of warm start before PPO: the deterministic action trained on the reward's
     gradient through the simulator (``warm_start.py``; 0: none)"""
@@ -227,6 +239,9 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
             ep_return = torch.zeros(agents, device=device)
         _set_rng_state(state["rng"], device)
     else:
+        if cfg.distill_episodes > 0:
+            distill(env, model, cfg.distill_episodes, cfg.distill_iters, cfg.distill_lr,
+                    cfg.distill_epochs, cfg.seed, cfg.norm_obs, run, progress)
         if cfg.warm_start_episodes > 0:
             warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
                        cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,

@@ -9,6 +9,7 @@ from typing import Any
 import torch
 
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
+from clae_sdk.policies.expert import ExpertPilot
 from clae_velocity.cbf import CBFConfig
 from clae_velocity.reference import ReferenceConfig, ReferencePlan, plan_world, reference_velocity
 from clae_velocity.tracking import VelocityTracking
@@ -22,6 +23,9 @@ class VelocityConfig:
     """weight of the tracking term -|v - v*|_1"""
     w_goal: float = 0.0
     """weight of the goal term -|g - p| / |g0 - p0| (0, the default: tracking only)"""
+    teacher_gain: float = 1.0
+    """the teacher of the distillation (``teacher_thrusts``) flies ``v* + K (v* - v)``
+    with this ``K``"""
     seed: int = 0
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     cbf: CBFConfig = field(default_factory=CBFConfig)
@@ -81,6 +85,7 @@ class VelocityBehavior(Behavior):
         self.config = config or VelocityConfig()
         self.tracking = VelocityTracking()
         self.goal = GoalShare()
+        self.pilot: ExpertPilot | None = None
         self.generator = torch.Generator().manual_seed(self.config.seed)
 
     def seed(self, seed: int) -> None:
@@ -119,6 +124,17 @@ class VelocityBehavior(Behavior):
         if self.config.w_goal:
             terms.append((self.config.w_goal, self.goal.compute(state, context)))
         return terms
+
+    def teacher_thrusts(self, state: Any, obs: torch.Tensor, context: VelocityContext
+                        ) -> torch.Tensor:
+        """[E, N, 4] the thrusts of the expert pilot's cascaded controller (the one the base
+        policy imitates) flying ``v* + K (v* - v)``, ``K = teacher_gain``: the teacher of
+        the steering policy's distillation (:mod:`clae_sdk.steering.distill`)."""
+        if self.pilot is None:
+            self.pilot = ExpertPilot()
+        self.pilot.to(obs.device)
+        v_star = context.reference_velocity(state)
+        return self.pilot.track(obs, v_star + self.config.teacher_gain * (v_star - state.vel))
 
     def record_columns(self, state: Any, context: VelocityContext) -> dict[str, torch.Tensor]:
         """The per-step columns :meth:`metrics` and the probe metrics read."""

@@ -1,0 +1,95 @@
+"""Distillation: edits fitted to a teacher's thrusts, and the steering policy fitted to them."""
+
+import dataclasses
+
+import pytest
+import torch
+from steering_helpers import TargetEnv
+
+from clae_sdk.errors import ClaeError
+from clae_sdk.policies.expert import ExpertPilot
+from clae_sdk.steering import ActorCritic, PPOConfig, train_ppo
+from clae_sdk.steering.build import build_steering_env, probe_latents
+from clae_sdk.steering.distill import DISTILL_FILE, distill, fit_edit
+from clae_sdk.steering.env import SteeringEnvConfig
+
+SHIPPED = "clae_sdk/artifacts/velocity/clae"
+
+
+def _velocity_env(num_envs=2, seconds=1.0):
+    config = SteeringEnvConfig(num_envs=num_envs, noise=False, episode_seconds=seconds,
+                               splice="error_preserving", action_repeat=10)
+    return build_steering_env(f"{SHIPPED}/sae", probe_latents(f"{SHIPPED}/probe.json"),
+                              "velocity", "affine", config=config)
+
+
+def _label_error(env, model, seed):
+    """Mean squared unit-box distance of the policy's edits to the fitted ones, flown by
+    the policy for one episode."""
+    box, obs, total = env.observation, env.reset(seed=seed), 0.0
+    decisions = env.episode_steps // env.config.action_repeat
+    for _ in range(decisions):
+        sim = env.sim
+        label, _ = fit_edit(box, sim.obs, env.behavior.teacher_thrusts(sim.state, sim.obs,
+                                                                        env.context), 30, 0.02)
+        action = model.act(obs)
+        unit = (action - box.low) / (box.high - box.low)
+        target = (label.reshape(env.num_agents, -1) - box.low) / (box.high - box.low)
+        total += float((unit - target).square().mean())
+        obs = env.step(action)[0]
+    return total / decisions
+
+
+def test_a_fitted_edit_brings_the_thrusts_to_those_of_a_known_edit():
+    env = _velocity_env()
+    env.reset(seed=3)
+    box, obs = env.observation, env.sim.obs
+    known = box.identity.expand(*obs.shape[:-1], -1).clone()
+    k = len(box.latents)
+    known[..., k:] = 0.06 * torch.tensor([1.0, -1.0] * (k // 2))  # offsets inside the box
+    wanted = box.thrusts(obs, known)
+    start = float((box.thrusts(obs, box.initial_params(2, 8)) - wanted).square().sum(-1).mean())
+    params, error = fit_edit(box, obs, wanted, iters=100, lr=0.02)
+    assert error.shape == obs.shape[:-1] and params.shape == known.shape
+    assert ((params >= box.low) & (params <= box.high)).all()
+    assert float(error.mean()) < start / 20  # measured 0.023 -> 0.0002
+
+
+def test_the_velocity_teacher_is_the_expert_pilot_pushed_past_v_star():
+    env = _velocity_env(seconds=2.0)
+    env.reset(seed=2)
+    for _ in range(8):  # 0.8 s: off the floor, moving
+        env.step(env.identity.expand(env.num_agents, -1))
+    sim, behavior = env.sim, env.behavior
+    v_star = behavior.reference_velocity(sim.state, env.context)
+    pilot = ExpertPilot()
+    taught = behavior.teacher_thrusts(sim.state, sim.obs, env.context)  # K = 1
+    assert torch.allclose(taught, pilot.track(sim.obs, 2 * v_star - sim.state.vel))
+    assert (sim.state.vel - v_star).norm(dim=-1).mean() > 0.05  # a tracking error to push
+    assert not torch.allclose(taught, pilot.track(sim.obs, v_star), atol=1e-3)
+
+
+def test_distillation_brings_the_policy_s_edits_to_the_fitted_ones(tmp_path):
+    env = _velocity_env()
+    torch.manual_seed(0)
+    model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
+                        start_concentration=8.0)
+    before = _label_error(env, model, seed=0)
+    rows = distill(env, model, episodes=3, iters=30, lr=0.02, epochs=150, seed=0,
+                   run_dir=tmp_path, progress=False)
+    assert [r["episode"] for r in rows] == [0, 1, 2] and rows[-1]["samples"] == 3 * 10 * 16
+    assert (tmp_path / DISTILL_FILE).read_text().startswith("episode,samples,fit_error,loss")
+    after = _label_error(env, model, seed=0)  # the first worlds, now flown by the policy
+    assert after < 0.6 * before  # measured 0.108 -> 0.046
+
+
+def test_distillation_needs_a_behavior_with_a_teacher():
+    cfg = PPOConfig(total_steps=64 * 8, num_steps=8, num_minibatches=4, distill_episodes=1)
+    with pytest.raises(ClaeError, match=r"teacher_thrusts\(\); TargetEnv \(no behavior\)"):
+        train_ppo(TargetEnv(), cfg, progress=False)
+    env = TargetEnv()
+    env.behavior = type("Plain", (), {"name": "plain"})()
+    with pytest.raises(ClaeError, match=r"teacher_thrusts\(\); behavior 'plain' has none"):
+        train_ppo(env, cfg, progress=False)
+    with pytest.raises(ClaeError, match="distill_iters and distill_epochs must be >= 1"):
+        train_ppo(_velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)

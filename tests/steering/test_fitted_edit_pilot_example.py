@@ -1,0 +1,17 @@
+"""examples/fitted_edit_pilot.py: the shipped edit box fitted to the teacher every decision."""
+
+import runpy
+from pathlib import Path
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "fitted_edit_pilot.py"
+
+
+def test_edits_fitted_to_the_teacher_track_far_closer_than_the_base() -> None:
+    """On the same 2 episodes (3 s each) the held edits fitted to the expert pilot's
+    ``v* + (v* - v)`` thrusts have well under the base's velocity error and fit closely."""
+    compare = runpy.run_path(str(EXAMPLE))["compare"]
+    results = compare(2, iters=15, batch=2, episode_seconds=3.0, progress=False)
+    base, fitted = results["base"], results["fitted-edit"]
+    assert 0 < fitted["velocity_error"] < 0.6 * base["velocity_error"]  # measured 0.37 -> 0.12
+    assert fitted["collision_free_rate"] >= base["collision_free_rate"]
+    assert fitted["fit_error"] < 0.05  # squared thrust distance, 4 motors in [-1, 1]
