@@ -4,23 +4,12 @@ import dataclasses
 
 import pytest
 import torch
-from steering_helpers import TargetEnv
+from steering_helpers import TargetEnv, velocity_env
 
 from clae_sdk.errors import ClaeError
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.steering import ActorCritic, PPOConfig, train_ppo
-from clae_sdk.steering.build import build_steering_env, probe_latents
 from clae_sdk.steering.distill import DISTILL_FILE, distill, fit_edit
-from clae_sdk.steering.env import SteeringEnvConfig
-
-SHIPPED = "clae_sdk/artifacts/velocity/clae"
-
-
-def _velocity_env(num_envs=2, seconds=1.0):
-    config = SteeringEnvConfig(num_envs=num_envs, noise=False, episode_seconds=seconds,
-                               splice="error_preserving", action_repeat=10)
-    return build_steering_env(f"{SHIPPED}/sae", probe_latents(f"{SHIPPED}/probe.json"),
-                              "velocity", "affine", config=config)
 
 
 def _label_error(env, model, seed):
@@ -41,7 +30,7 @@ def _label_error(env, model, seed):
 
 
 def test_a_fitted_edit_brings_the_thrusts_to_those_of_a_known_edit():
-    env = _velocity_env()
+    env = velocity_env()
     env.reset(seed=3)
     box, obs = env.observation, env.sim.obs
     known = box.identity.expand(*obs.shape[:-1], -1).clone()
@@ -56,7 +45,7 @@ def test_a_fitted_edit_brings_the_thrusts_to_those_of_a_known_edit():
 
 
 def test_the_velocity_teacher_is_the_expert_pilot_pushed_past_v_star():
-    env = _velocity_env(seconds=2.0)
+    env = velocity_env(seconds=2.0)
     env.reset(seed=2)
     for _ in range(8):  # 0.8 s: off the floor, moving
         env.step(env.identity.expand(env.num_agents, -1))
@@ -70,7 +59,7 @@ def test_the_velocity_teacher_is_the_expert_pilot_pushed_past_v_star():
 
 
 def test_distillation_brings_the_policy_s_edits_to_the_fitted_ones(tmp_path):
-    env = _velocity_env()
+    env = velocity_env()
     torch.manual_seed(0)
     model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
                         start_concentration=8.0)
@@ -92,4 +81,4 @@ def test_distillation_needs_a_behavior_with_a_teacher():
     with pytest.raises(ClaeError, match=r"teacher_thrusts\(\); behavior 'plain' has none"):
         train_ppo(env, cfg, progress=False)
     with pytest.raises(ClaeError, match="distill_iters and distill_epochs must be >= 1"):
-        train_ppo(_velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)
+        train_ppo(velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)

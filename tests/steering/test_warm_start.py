@@ -4,15 +4,11 @@ import dataclasses
 
 import pytest
 import torch
-from steering_helpers import TargetEnv
+from steering_helpers import TargetEnv, velocity_env
 
 from clae_sdk.errors import ClaeError
 from clae_sdk.steering import ActorCritic, PPOConfig, train_ppo
-from clae_sdk.steering.build import build_steering_env, probe_latents
-from clae_sdk.steering.env import SteeringEnvConfig
 from clae_sdk.steering.warm_start import WARM_START_FILE, warm_start
-
-SHIPPED = "clae_sdk/artifacts/velocity/clae"
 
 
 class DifferentiableTargetEnv(TargetEnv):
@@ -38,13 +34,6 @@ class WalledTargetEnv(DifferentiableTargetEnv):
         return ((self.unit[:, 0] + lookahead - (0.6 - margin)).clamp_min(0) / margin).square()
 
 
-def _velocity_env(num_envs=2, seconds=1.0):
-    config = SteeringEnvConfig(num_envs=num_envs, noise=False, episode_seconds=seconds,
-                               splice="error_preserving", action_repeat=10)
-    return build_steering_env(f"{SHIPPED}/sae", probe_latents(f"{SHIPPED}/probe.json"),
-                              "velocity", "affine", config=config)
-
-
 def _deterministic_return(env, model, seed):
     obs, total = env.reset(seed=seed), 0.0
     for _ in range(env.episode_steps // env.config.action_repeat):
@@ -54,7 +43,7 @@ def _deterministic_return(env, model, seed):
 
 
 def test_advance_is_step_with_the_reward_gradient_back_to_the_edits():
-    stepped, advanced = _velocity_env(), _velocity_env()
+    stepped, advanced = velocity_env(), velocity_env()
     stepped.reset(seed=4)
     advanced.reset(seed=4)
     edits = stepped.identity.expand(stepped.num_agents, -1).clone()
@@ -71,7 +60,7 @@ def test_advance_is_step_with_the_reward_gradient_back_to_the_edits():
 
 
 def test_detach_cuts_the_graph_between_windows():
-    env = _velocity_env()
+    env = velocity_env()
     env.reset(seed=1)
     edits = env.identity.expand(env.num_agents, -1).clone().requires_grad_(True)
     env.advance(edits)
@@ -145,7 +134,7 @@ def test_the_clearance_term_keeps_the_warm_started_action_off_the_wall(tmp_path)
 
 
 def test_warm_start_raises_the_velocity_return_of_the_deterministic_edit():
-    env = _velocity_env()
+    env = velocity_env()
     torch.manual_seed(0)
     model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
                         start_concentration=8.0)
