@@ -69,8 +69,8 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
                  else f"{type(env).__name__} (no behavior)")
         raise ClaeError(f"steer.distill_episodes needs a behavior with teacher_thrusts(); "
                         f"{named} has none (set distill_episodes = 0)")
-    if iters < 1 or epochs < 1 or lr <= 0:
-        raise ClaeError(f"distill_iters and distill_epochs must be >= 1 and distill_lr > 0, "
+    if iters < 1 or epochs < 1 or lr < 0:
+        raise ClaeError(f"distill_iters and distill_epochs must be >= 1 and distill_lr >= 0, "
                         f"got {iters}, {epochs} and {lr}")
     control = env.observation
     width = control.high - control.low
