@@ -25,6 +25,7 @@ from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
 from clae_sdk.policies.loading import load_policy_spec
 from clae_sdk.runfile.task_weights import with_task_weights
+from clae_sdk.shipping import shipped_steer_run
 from clae_sdk.steering.distill import fit_edit
 from clae_sdk.steering.evaluate import evaluate_method, resolve_behavior
 from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
@@ -32,7 +33,6 @@ from clae_sdk.steering.methods import BaseMethod, ClosedLoopMethod, SteeringMeth
 
 COLUMNS = ("velocity_error", "velocity_error_x", "velocity_error_y", "velocity_error_z",
            "collision_free_rate", "success_rate")
-SHIPPED = Path(__file__).resolve().parents[1] / "clae_sdk/artifacts/velocity/clae/steer"
 
 
 class FittedEditPilot(SteeringMethod):
@@ -65,11 +65,13 @@ class FittedEditPilot(SteeringMethod):
 
 
 def compare(episodes: int, gain: float = 1.0, iters: int = 60, lr: float = 0.02,
-            run: Path = SHIPPED, device: str = "cpu", **settings: Any
+            run: Path | None = None, device: str = "cpu", **settings: Any
             ) -> dict[str, dict[str, float]]:
     """The base policy's and the fitted-edit pilot's metrics on the same ``episodes``
     (``settings``: more arguments of ``evaluate_method``, e.g. ``batch``), and the pilot's
-    mean squared thrust distance to its teacher after the fits (``fit_error``)."""
+    mean squared thrust distance to its teacher after the fits (``fit_error``); ``run``:
+    the steering run whose edit box is fitted (default: the shipped ``clae`` one)."""
+    run = run or shipped_steer_run("velocity", "clae")
     behavior = with_task_weights(resolve_behavior("velocity"), {"teacher_gain": gain})
     spec = spec_from_run(MethodSpec(method="clae"), run, "velocity")
     shipped, _ = build_method(spec, behavior, device)
@@ -90,7 +92,7 @@ def main() -> None:
                         help="the teacher flies v* + K (v* - v) (default 1)")
     parser.add_argument("--iters", type=int, default=60, help="Adam steps per fit (60)")
     parser.add_argument("--lr", type=float, default=0.02, help="their learning rate (0.02)")
-    parser.add_argument("--run", type=Path, default=SHIPPED,
+    parser.add_argument("--run", type=Path, default=None,
                         help="steering run whose edit box is fitted (default: shipped)")
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto")
     args = parser.parse_args()

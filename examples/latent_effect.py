@@ -21,13 +21,14 @@ from typing import Any
 
 import torch
 
+from clae_sdk.shipping import shipped_dir
 from clae_sdk.sim.params import SimConfig
 from clae_sdk.steering.build import build_steering_env, probe_latents
 from clae_sdk.steering.env import SteeringEnvConfig
 
 ACTION_REPEAT = 10  # simulator steps per decision, as the shipped velocity runs
 EPISODE_DECISIONS = SimConfig().episode_steps // ACTION_REPEAT  # 150 in 15 s
-SHIPPED = Path(__file__).resolve().parents[1] / "clae_sdk/artifacts/velocity/clae"
+SHIPPED = shipped_dir("velocity") / "clae"
 
 
 def latent_effect(sae: str | Path, latents: Sequence[int], starts: Sequence[int] = (20, 60),

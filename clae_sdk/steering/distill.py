@@ -73,7 +73,6 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
         raise ClaeError(f"distill_iters and distill_epochs must be >= 1 and distill_lr >= 0, "
                         f"got {iters}, {epochs} and {lr}")
     control = env.observation
-    width = control.high - control.low
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     inputs: list[torch.Tensor] = []
     labels: list[torch.Tensor] = []
@@ -92,7 +91,7 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
                 fit_errors.append(float(error.mean()))
                 label = params.reshape(env.num_agents, -1)
                 inputs.append(obs)
-                labels.append((label - control.low) / width)
+                labels.append(control.unit(label))
                 action = label if episode == 0 else model.act(obs, deterministic=True)
                 obs = env.step(action)[0]
                 bar.advance(task, 1 / decisions)

@@ -106,6 +106,10 @@ class BoxActions:
         finite = params.isfinite().all(-1, keepdim=True)
         return torch.where(finite, params, self.identity).clamp(self.low, self.high)
 
+    def unit(self, params: torch.Tensor) -> torch.Tensor:
+        """``params`` in unit-box coordinates, ``(p - low) / (high - low)``."""
+        return (params - self.low) / (self.high - self.low)
+
 
 @dataclass
 class SteeringObservation(BoxActions):
@@ -148,8 +152,8 @@ class SteeringObservation(BoxActions):
         """``[E, N, dim]`` for the simulator ``state``, its observations ``obs [E, N, 40]``,
         the behavior ``context`` and the last step's clamped ``params [E, N, P]``."""
         head = self.behavior.head(state, context)
-        unit = (params - self.low) / (self.high - self.low)
-        return torch.cat([head.float(), self.latent_features(obs).float(), unit], -1)
+        return torch.cat([head.float(), self.latent_features(obs).float(), self.unit(params)],
+                         -1)
 
     def thrusts(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
         """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
@@ -173,6 +177,8 @@ class Control(Protocol):
     def initial_params(self, num_envs: int, num_drones: int) -> torch.Tensor: ...
 
     def next_params(self, params: torch.Tensor) -> torch.Tensor: ...
+
+    def unit(self, params: torch.Tensor) -> torch.Tensor: ...
 
     def __call__(self, state: Any, obs: torch.Tensor, context: Any,
                  params: torch.Tensor) -> torch.Tensor: ...

@@ -3,19 +3,18 @@ steering env on the shipped velocity SAE and latents."""
 
 import torch
 
-SHIPPED_VELOCITY = "clae_sdk/artifacts/velocity/clae"
-
 
 def velocity_env(num_envs=2, seconds=1.0):
     """A noise-free velocity steering env of ``num_envs`` worlds and ``seconds`` episodes
     on the shipped SAE and latent set, edits held for 10 steps (the shipped run's)."""
+    from clae_sdk.shipping import shipped_dir
     from clae_sdk.steering.build import build_steering_env, probe_latents
     from clae_sdk.steering.env import SteeringEnvConfig
 
+    shipped = shipped_dir("velocity") / "clae"
     config = SteeringEnvConfig(num_envs=num_envs, noise=False, episode_seconds=seconds,
                                splice="error_preserving", action_repeat=10)
-    return build_steering_env(f"{SHIPPED_VELOCITY}/sae",
-                              probe_latents(f"{SHIPPED_VELOCITY}/probe.json"),
+    return build_steering_env(shipped / "sae", probe_latents(shipped / "probe.json"),
                               "velocity", "affine", config=config)
 
 

@@ -22,9 +22,8 @@ def _label_error(env, model, seed):
         label, _ = fit_edit(box, sim.obs, env.behavior.teacher_thrusts(sim.state, sim.obs,
                                                                         env.context), 30, 0.02)
         action = model.act(obs)
-        unit = (action - box.low) / (box.high - box.low)
-        target = (label.reshape(env.num_agents, -1) - box.low) / (box.high - box.low)
-        total += float((unit - target).square().mean())
+        target = box.unit(label.reshape(env.num_agents, -1))
+        total += float((box.unit(action) - target).square().mean())
         obs = env.step(action)[0]
     return total / decisions
 

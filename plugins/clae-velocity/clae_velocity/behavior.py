@@ -85,7 +85,7 @@ class VelocityBehavior(Behavior):
         self.config = config or VelocityConfig()
         self.tracking = VelocityTracking()
         self.goal = GoalShare()
-        self.pilot: ExpertPilot | None = None
+        self.pilot = ExpertPilot()
         self.generator = torch.Generator().manual_seed(self.config.seed)
 
     def seed(self, seed: int) -> None:
@@ -130,8 +130,6 @@ class VelocityBehavior(Behavior):
         """[E, N, 4] the thrusts of the expert pilot's cascaded controller (the one the base
         policy imitates) flying ``v* + K (v* - v)``, ``K = teacher_gain``: the teacher of
         the steering policy's distillation (:mod:`clae_sdk.steering.distill`)."""
-        if self.pilot is None:
-            self.pilot = ExpertPilot()
         self.pilot.to(obs.device)
         v_star = context.reference_velocity(state)
         return self.pilot.track(obs, v_star + self.config.teacher_gain * (v_star - state.vel))
