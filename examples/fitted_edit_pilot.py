@@ -1,16 +1,18 @@
-"""Edits fitted at every decision to a teacher's thrusts: whether edits that track exist.
+"""Edits fitted at every decision to a teacher's thrusts: whether edits that do the task exist.
 
 A custom steering method (any ``SteeringMethod`` runs through ``evaluate_method``) that
 uses no steering policy: at each decision (every ``action_repeat`` steps, as the shipped
-velocity policy) it fits the shipped run's edit (its SAE, latents, edit form and box) by
+policies) it fits the shipped run's edit (its SAE, latents, edit form and box) by
 :func:`~clae_sdk.steering.distill.fit_edit` so that the edited base policy's thrusts at
-that step come closest to the velocity behavior's teacher (``teacher_thrusts``: the expert
-pilot's controller flying ``v* + K (v* - v)``), then holds it. Like a steering policy it
-sees the present only, no preview of the reference. It prints its velocity error, CF and
-SR next to the base policy's on the same deterministic episodes as ``clae eval``.
+that step come closest to the behavior's teacher (``teacher_thrusts``; velocity: the
+expert pilot's controller flying ``v* + K (v* - v)``; formation: the expert's field nudged
+toward the squares), then holds it. Like a steering policy it sees the present only, no
+preview of the reference. It prints the behavior's metrics, CF and SR next to the base
+policy's on the same deterministic episodes as ``clae eval``.
 
-    python examples/fitted_edit_pilot.py                     # 1000 episodes, ~25 min
+    python examples/fitted_edit_pilot.py                     # velocity, 1000 episodes, ~25 min
     python examples/fitted_edit_pilot.py --episodes 64 --gain 0.5 --iters 30
+    python examples/fitted_edit_pilot.py --behavior formation --episodes 32
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import torch
 
 from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
+from clae_sdk.metrics import GENERAL_METRICS
 from clae_sdk.policies.loading import load_policy_spec
 from clae_sdk.runfile.task_weights import with_task_weights
 from clae_sdk.shipping import shipped_steer_run
@@ -31,8 +34,7 @@ from clae_sdk.steering.evaluate import evaluate_method, resolve_behavior
 from clae_sdk.steering.method_specs import MethodSpec, build_method, spec_from_run
 from clae_sdk.steering.methods import BaseMethod, ClosedLoopMethod, SteeringMethod
 
-COLUMNS = ("velocity_error", "velocity_error_x", "velocity_error_y", "velocity_error_z",
-           "collision_free_rate", "success_rate")
+SHOWN = ("collision_free_rate", "success_rate")
 
 
 class FittedEditPilot(SteeringMethod):
@@ -64,16 +66,20 @@ class FittedEditPilot(SteeringMethod):
         return self.box.thrusts(obs, self.held)
 
 
-def compare(episodes: int, gain: float = 1.0, iters: int = 60, lr: float = 0.02,
-            run: Path | None = None, device: str = "cpu", **settings: Any
-            ) -> dict[str, dict[str, float]]:
-    """The base policy's and the fitted-edit pilot's metrics on the same ``episodes``
-    (``settings``: more arguments of ``evaluate_method``, e.g. ``batch``), and the pilot's
-    mean squared thrust distance to its teacher after the fits (``fit_error``); ``run``:
-    the steering run whose edit box is fitted (default: the shipped ``clae`` one)."""
-    run = run or shipped_steer_run("velocity", "clae")
-    behavior = with_task_weights(resolve_behavior("velocity"), {"teacher_gain": gain})
-    spec = spec_from_run(MethodSpec(method="clae"), run, "velocity")
+def compare(episodes: int, gain: float | None = None, iters: int = 60, lr: float = 0.02,
+            run: Path | None = None, device: str = "cpu", behavior: str = "velocity",
+            **settings: Any) -> dict[str, dict[str, float]]:
+    """The base policy's and the fitted-edit pilot's metrics on the same ``episodes`` of
+    ``behavior`` (``settings``: more arguments of ``evaluate_method``, e.g. ``batch``), and
+    the pilot's mean squared thrust distance to its teacher after the fits (``fit_error``);
+    ``gain``: the behavior's ``teacher_gain`` (``None``: its default); ``run``: the steering
+    run whose edit box is fitted (default: the shipped ``clae`` one)."""
+    name = behavior
+    run = run or shipped_steer_run(name, "clae")
+    behavior = resolve_behavior(name)
+    if gain is not None:
+        behavior = with_task_weights(behavior, {"teacher_gain": gain})
+    spec = spec_from_run(MethodSpec(method="clae"), run, name)
     shipped, _ = build_method(spec, behavior, device)
     if not isinstance(shipped, ClosedLoopMethod):
         raise ClaeError(f"{run} is not a closed-loop steering run")
@@ -87,9 +93,12 @@ def compare(episodes: int, gain: float = 1.0, iters: int = 60, lr: float = 0.02,
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--behavior", default="velocity",
+                        help="a behavior with a teacher: velocity or formation")
     parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--gain", type=float, default=1.0, metavar="K",
-                        help="the teacher flies v* + K (v* - v) (default 1)")
+    parser.add_argument("--gain", type=float, default=None, metavar="K",
+                        help="the behavior's teacher_gain (velocity: the teacher flies "
+                             "v* + K (v* - v); default: the behavior's own)")
     parser.add_argument("--iters", type=int, default=60, help="Adam steps per fit (60)")
     parser.add_argument("--lr", type=float, default=0.02, help="their learning rate (0.02)")
     parser.add_argument("--run", type=Path, default=None,
@@ -99,13 +108,16 @@ def main() -> None:
     if args.episodes < 1 or args.iters < 1 or args.lr <= 0:
         parser.error("--episodes and --iters must be >= 1 and --lr > 0")
     results = compare(args.episodes, args.gain, args.iters, args.lr, args.run,
-                      str(resolve_device(args.device)))
-    print(f"velocity behavior, {args.episodes} evaluation episodes, teacher gain {args.gain}, "
-          f"{args.iters} Adam steps per fit; mean squared thrust distance after the fits "
-          f"{results['fitted-edit']['fit_error']:.4f}")
-    print(f"{'method':<16}" + "".join(f"{c:>21}" for c in COLUMNS))
+                      str(resolve_device(args.device)), args.behavior)
+    gain = "its default" if args.gain is None else args.gain
+    print(f"{args.behavior} behavior, {args.episodes} evaluation episodes, teacher gain "
+          f"{gain}, {args.iters} Adam steps per fit; mean squared thrust distance after the "
+          f"fits {results['fitted-edit']['fit_error']:.4f}")
+    base = results["base"]
+    columns = [c for c in base if c not in GENERAL_METRICS] + list(SHOWN)
+    print(f"{'method':<16}" + "".join(f"{c:>21}" for c in columns))
     for name, metrics in results.items():
-        print(f"{name:<16}" + "".join(f"{metrics[c]:>21.4f}" for c in COLUMNS))
+        print(f"{name:<16}" + "".join(f"{metrics[c]:>21.4f}" for c in columns))
 
 
 if __name__ == "__main__":

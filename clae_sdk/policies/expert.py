@@ -64,12 +64,17 @@ class ExpertPilot(nn.Module):
         self.register_buffer("_rate_mask", torch.tensor([1.0, 1.0, 0.0]))  # no yaw-rate command
         self.register_buffer("_inertia", torch.tensor(p.inertia))
 
-    def desired_velocity(self, obs: torch.Tensor) -> torch.Tensor:
-        """The velocity field at the robot (``... x 3``)."""
+    def desired_velocity(self, obs: torch.Tensor, nudge: torch.Tensor | None = None
+                         ) -> torch.Tensor:
+        """The velocity field at the robot (``... x 3``). ``nudge`` (``... x 3``), a velocity
+        added to the goal attraction, goes through the rest of the field: the turns around
+        cylinders, the speed cap and the barriers (a behavior's teacher uses it)."""
         c = self.cfg
         rel = obs[..., 0:3]
         dist = rel.norm(dim=-1, keepdim=True)
         v_des = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
+        if nudge is not None:
+            v_des = v_des + nudge
 
         neighbors = [self._neighbor(obs, k) for k in range(2)]
         for away, r in neighbors:  # a sideways nudge where neighbors come close
@@ -82,7 +87,7 @@ class ExpertPilot(nn.Module):
         grad = torch.stack([sdf[..., 7] - sdf[..., 1], sdf[..., 5] - sdf[..., 3]], -1) / 0.2
         n = _normalize(torch.cat([grad, torch.zeros_like(d0)], -1))
         # circulation: inside the influence zone, turn the approach into a tangential motion
-        w = ((c.obstacle_influence - d0) / (c.obstacle_influence - c.obstacle_stop)).clamp(0, 1)
+        w = self.obstacle_weight(obs)
         toward = (v_des * n).sum(-1, keepdim=True).clamp_max(0.0)
         tangent = torch.stack([-n[..., 1], n[..., 0], torch.zeros_like(n[..., 0])], -1)
         side = torch.tanh(4.0 * (v_des * tangent).sum(-1, keepdim=True) + 0.05)
@@ -102,6 +107,13 @@ class ExpertPilot(nn.Module):
         lift = ((c.min_height - z) / c.min_height).clamp(0, 1)
         v_des = v_des + torch.cat([torch.zeros_like(v_des[..., :2]), lift], -1)
         return v_des
+
+    def obstacle_weight(self, obs: torch.Tensor) -> torch.Tensor:
+        """``... x 1``: 0 outside the nearest cylinder's influence zone, rising to 1 at the
+        stop distance (how much the field turns and slows for it)."""
+        c = self.cfg
+        d0 = obs[..., 35:36]  # the SDF at the robot itself, the 3 x 3 grid's centre
+        return ((c.obstacle_influence - d0) / (c.obstacle_influence - c.obstacle_stop)).clamp(0, 1)
 
     @staticmethod
     def _neighbor(obs: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -1,9 +1,11 @@
-"""A behavior's task reward weights, settable from a run file's ``[steer]`` section.
+"""A behavior's task reward weights and teacher gains, settable from a run file's
+``[steer]`` section.
 
 A behavior exposes them through its ``config`` dataclass: the fields named in its
 ``task_weights`` attribute (a tuple of names) if it has one, otherwise the numeric fields
-whose names start with ``w_`` (velocity: ``w_track``). Changing one gives a copy of the
-registered behavior with a replaced ``config``; the registered instance is never changed.
+whose names start with ``w_`` or ``teacher_`` (velocity: ``w_track``, ``teacher_gain``).
+Changing one gives a copy of the registered behavior with a replaced ``config``; the
+registered instance is never changed.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def task_weight_fields(behavior: Behavior) -> list[FieldSpec]:
     specs = []
     for f in dataclasses.fields(config):
         numeric = hints.get(f.name) in (float, int)
-        wanted = f.name in named if named is not None else f.name.startswith("w_")
+        wanted = f.name in named if named is not None else f.name.startswith(("w_", "teacher_"))
         if numeric and wanted:
             help = docs.get(f.name) or f"task reward weight of the {behavior.name} behavior"
             specs.append(FieldSpec(f.name, float, float(getattr(config, f.name)), help,

@@ -3,14 +3,22 @@
 A behavior may say which thrusts it would like each robot to fly
 (``behavior.teacher_thrusts(state, obs, context) -> [E, N, 4]``; velocity: the expert
 pilot's controller flying ``v* + K (v* - v)``). The steering policy cannot fly thrusts, only
-edits of the frozen policy, so each decision's label is the edit that brings the edited
-policy's thrusts closest to the teacher's at that step: :func:`fit_edit`, ``iters`` Adam
-steps from the identity edit through the frozen policy and the SAE (no simulator), clamped
-to the edit form's box. The steering policy's deterministic action (in the unit box) is then
-regressed on those labels, DAgger-style: the first episode is flown by the fitted edits
-themselves, every later one by the steering policy being trained, so it learns the edits
-on the states its own flight reaches. Every episode's labels join the data set, and after
-each episode the policy is fitted on all of it for ``epochs`` passes.
+edits of the frozen policy. :func:`fit_edit` finds, at one decision, the edit whose thrusts
+come closest to the teacher's: ``iters`` Adam steps from the identity edit through the
+frozen policy and the SAE (no simulator), clamped to the edit form's box.
+
+The policy is trained DAgger-style: the first episode is flown by the fitted edits, every
+later one by the policy being trained, so it learns on the states its own flight reaches.
+Every decision's samples join the data set, and after each episode the policy's
+deterministic action is fitted on all of it for ``epochs`` passes of minibatch Adam, on one
+of two losses (``loss``):
+
+- ``"edits"``: the squared unit-box distance to the edit fitted at that decision (an edit
+  fitted at every decision of every episode);
+- ``"thrusts"``: the squared distance between the thrusts the policy's edit flies (through
+  the frozen policy and the SAE) and the teacher's. An edit has more numbers than the four
+  thrusts it sets, so this leaves the policy free to pick among the edits that fly the same
+  thrusts, and only the first episode needs the fits.
 
 What the teacher cannot give (a collision penalty, the goal term) the gradient warm start
 and PPO, which follow, still learn.
@@ -18,7 +26,9 @@ and PPO, which follow, still learn.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Literal, get_args
 
 import torch
 
@@ -26,11 +36,21 @@ from clae_sdk.errors import ClaeError
 from clae_sdk.progress import progress_bar
 from clae_sdk.steering.actor_critic import PPOModel
 from clae_sdk.steering.env import BehaviorEnv, Control
+from clae_sdk.steering.heads import BoxDistribution
 from clae_sdk.steering.scalars import write_scalars
 
 DISTILL_FILE = "distill.csv"
-COLUMNS = ("episode", "samples", "fit_error", "loss")
+COLUMNS = ("episode", "samples", "flown_error", "loss")
 BATCH = 512
+DistillLoss = Literal["edits", "thrusts"]
+LOSSES: tuple[str, ...] = get_args(DistillLoss)
+
+
+def thrust_distance(control: Control, obs: torch.Tensor, params: torch.Tensor,
+                    thrusts: torch.Tensor) -> torch.Tensor:
+    """``[E, N]`` squared distance between the thrusts of the edit ``params [E, N, P]`` at
+    ``obs [E, N, obs_dim]`` and ``thrusts [E, N, 4]``."""
+    return (control.thrusts(obs, params) - thrusts).square().sum(-1)
 
 
 def fit_edit(control: Control, obs: torch.Tensor, thrusts: torch.Tensor, iters: int,
@@ -45,24 +65,24 @@ def fit_edit(control: Control, obs: torch.Tensor, thrusts: torch.Tensor, iters: 
     optimizer = torch.optim.Adam([params], lr=lr)
     with torch.enable_grad():
         for _ in range(iters):
-            error = (control.thrusts(obs, params) - thrusts).square().sum(-1)
+            error = thrust_distance(control, obs, params, thrusts)
             optimizer.zero_grad(set_to_none=True)
             error.sum().backward()
             optimizer.step()
             with torch.no_grad():
                 params.copy_(torch.maximum(torch.minimum(params, high), low))
     with torch.no_grad():
-        error = (control.thrusts(obs, params) - thrusts).square().sum(-1)
+        error = thrust_distance(control, obs, params, thrusts)
     return params.detach(), error
 
 
 def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: float,
-            epochs: int, seed: int = 0, norm_obs: bool = True,
+            epochs: int, loss: DistillLoss = "edits", seed: int = 0, norm_obs: bool = True,
             run_dir: str | Path | None = None, progress: bool = True
             ) -> list[dict[str, float]]:
-    """Fit ``model``'s deterministic action to the edits that fly ``env``'s behavior's
-    teacher thrusts for ``episodes`` episodes (module doc); returns one row per episode,
-    also written to ``run_dir/distill.csv``."""
+    """Fit ``model``'s deterministic action for ``episodes`` episodes to the edits that fly
+    ``env``'s behavior's teacher thrusts, by the ``loss`` ``"edits"`` or ``"thrusts"``
+    (module doc); returns one row per episode, also written to ``run_dir/distill.csv``."""
     behavior = getattr(env, "behavior", None)
     if not hasattr(behavior, "teacher_thrusts"):
         named = (f"behavior {behavior.name!r}" if behavior is not None
@@ -72,53 +92,84 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
     if iters < 1 or epochs < 1 or lr < 0:
         raise ClaeError(f"distill_iters and distill_epochs must be >= 1 and distill_lr >= 0, "
                         f"got {iters}, {epochs} and {lr}")
+    if loss not in LOSSES:
+        raise ClaeError(f"steer.distill_loss must be one of {', '.join(LOSSES)}, got {loss!r}")
     control = env.observation
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
-    inputs: list[torch.Tensor] = []
-    labels: list[torch.Tensor] = []
+    data: dict[str, list[torch.Tensor]] = {"inputs": [], "labels": [], "obs": [], "thrusts": []}
     rows: list[dict[str, float]] = []
     obs = env.reset(seed=seed)
     decisions = env.episode_steps // env.config.action_repeat
     generator = torch.Generator().manual_seed(seed)
     with progress_bar(progress) as bar:
-        task = bar.add_task("distill (edits fitted to the teacher)", total=episodes, info="")
+        task = bar.add_task(f"distill (the teacher's {loss})", total=episodes, info="")
         for episode in range(episodes):
-            fit_errors = []
+            flown = []
             for _ in range(decisions):
                 sim = env.sim
                 thrusts = behavior.teacher_thrusts(sim.state, sim.obs, env.context)
-                params, error = fit_edit(control, sim.obs, thrusts, iters, lr)
-                fit_errors.append(float(error.mean()))
-                label = params.reshape(env.num_agents, -1)
-                inputs.append(obs)
-                labels.append(control.unit(label))
+                if episode == 0 or loss == "edits":
+                    label = fit_edit(control, sim.obs, thrusts, iters, lr)[0]
+                    label = label.reshape(env.num_agents, -1)
                 action = label if episode == 0 else model.act(obs, deterministic=True)
+                with torch.no_grad():
+                    error = thrust_distance(control, sim.obs,
+                                            action.reshape(*sim.obs.shape[:-1], -1), thrusts)
+                flown.append(float(error.mean()))
+                data["inputs"].append(obs)
+                if loss == "edits":
+                    data["labels"].append(control.unit(label))
+                else:
+                    data["obs"].append(sim.obs.reshape(env.num_agents, -1))
+                    data["thrusts"].append(thrusts.reshape(env.num_agents, -1))
                 obs = env.step(action)[0]
                 bar.advance(task, 1 / decisions)
             if norm_obs:
-                model.obs_norm.update(torch.cat(inputs[-decisions:]))
-            loss = _regress(model, optimizer, torch.cat(inputs), torch.cat(labels), epochs,
-                            generator)
-            rows.append({"episode": episode, "samples": float(len(inputs) * env.num_agents),
-                         "fit_error": sum(fit_errors) / len(fit_errors), "loss": loss})
-            bar.update(task, info=f"loss {loss:.3g}")
+                model.obs_norm.update(torch.cat(data["inputs"][-decisions:]))
+            inputs, labels, seen, wanted = (torch.cat(v) if v else None for v in data.values())
+            objective = _objective(loss, control, labels, seen, wanted)
+            value = _regress(model, optimizer, inputs, objective, epochs, generator)
+            rows.append({"episode": episode, "samples": float(len(inputs)),
+                         "flown_error": sum(flown) / len(flown), "loss": value})
+            bar.update(task, info=f"loss {value:.3g}")
     if run_dir is not None:
         write_scalars(Path(run_dir) / DISTILL_FILE, rows, COLUMNS)
     return rows
 
 
+Objective = Callable[[torch.Tensor, BoxDistribution], torch.Tensor]
+
+
+def _objective(loss: str, control: Control, labels: torch.Tensor | None,
+               obs: torch.Tensor | None, thrusts: torch.Tensor | None) -> Objective:
+    """The minibatch loss of ``loss`` at the sample indices ``idx``, given the policy's
+    distribution there: the squared unit-box distance to the fitted edits ``labels``
+    (``"edits"``), or the squared distance of the thrusts its edits fly at ``obs`` to the
+    teacher's ``thrusts`` (``"thrusts"``)."""
+
+    def edits(idx: torch.Tensor, dist: BoxDistribution) -> torch.Tensor:
+        return (dist.deterministic() - labels[idx]).square().mean()
+
+    def thrust(idx: torch.Tensor, dist: BoxDistribution) -> torch.Tensor:
+        params = dist.to_action(dist.deterministic()).unsqueeze(1)
+        return thrust_distance(control, obs[idx].unsqueeze(1), params,
+                               thrusts[idx].unsqueeze(1)).mean()
+
+    return edits if loss == "edits" else thrust
+
+
 def _regress(model: PPOModel, optimizer: torch.optim.Optimizer, inputs: torch.Tensor,
-             labels: torch.Tensor, epochs: int, generator: torch.Generator) -> float:
-    """``epochs`` passes of minibatch MSE between the deterministic unit action and the
-    unit labels; the last pass's mean loss."""
+             loss_of: Objective, epochs: int,
+             generator: torch.Generator) -> float:
+    """``epochs`` passes of minibatch Adam on ``loss_of(indices, the policy's distribution
+    at inputs[indices])``; the last pass's mean loss."""
     total = 0.0
     for _ in range(epochs):
         order = torch.randperm(len(inputs), generator=generator).to(inputs.device)
         total, batches = 0.0, 0
         for start in range(0, len(inputs), BATCH):
             idx = order[start:start + BATCH]
-            unit = model.distribution(inputs[idx]).deterministic()
-            loss = (unit - labels[idx]).square().mean()
+            loss = loss_of(idx, model.distribution(inputs[idx]))
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()

@@ -40,7 +40,7 @@ from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
 from clae_sdk.progress import progress_bar
 from clae_sdk.steering.actor_critic import ActorCritic, PPOModel
-from clae_sdk.steering.distill import distill
+from clae_sdk.steering.distill import DistillLoss, distill
 from clae_sdk.steering.env_protocol import BatchedEnv
 from clae_sdk.steering.scalars import append_scalars, plot_scalars, write_scalars
 from clae_sdk.steering.warm_start import warm_start
@@ -110,6 +110,9 @@ class PPOConfig:
     """Adam learning rate of those edit fits"""
     distill_epochs: int = 4
     """passes over the distillation's data set after each of its episodes"""
+    distill_loss: DistillLoss = "edits"
+    """what the distillation fits: ``edits`` (the edits fitted to the teacher) or
+    ``thrusts`` (the teacher's thrusts, through the frozen policy)"""
     warm_start_episodes: int = 0
     """episodes of warm start before PPO: the deterministic action trained on the reward's
     gradient through the simulator (``warm_start.py``; 0: none)"""
@@ -241,7 +244,8 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
     else:
         if cfg.distill_episodes > 0:
             distill(env, model, cfg.distill_episodes, cfg.distill_iters, cfg.distill_lr,
-                    cfg.distill_epochs, cfg.seed, cfg.norm_obs, run, progress)
+                    cfg.distill_epochs, cfg.distill_loss, cfg.seed, cfg.norm_obs, run,
+                    progress)
         if cfg.warm_start_episodes > 0:
             warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
                        cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,

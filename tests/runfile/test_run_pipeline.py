@@ -47,7 +47,7 @@ def test_a_run_writes_every_documented_file(tiny_run, capsys):
     selected = json.loads((run / "probe.json").read_text())["selected"]
     record = json.loads((run / "steer/steer_config.json").read_text())
     assert record["latents"] == selected
-    assert record["task_weights"] == {"w_track": 2.0, "w_goal": 0.0}
+    assert record["task_weights"] == {"w_track": 2.0, "w_goal": 0.0, "teacher_gain": 1.0}
     assert len(selected) == 3 and record["sae"] == str((run / "sae").resolve())
     results = load_results([run / "eval"])
     assert [r["method"] for r in results] == ["base", "fixed-scalar", "linear-probe", "clae"]

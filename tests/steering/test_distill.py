@@ -9,21 +9,20 @@ from steering_helpers import TargetEnv, velocity_env
 from clae_sdk.errors import ClaeError
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.steering import ActorCritic, PPOConfig, train_ppo
-from clae_sdk.steering.distill import DISTILL_FILE, distill, fit_edit
+from clae_sdk.steering.distill import DISTILL_FILE, distill, fit_edit, thrust_distance
 
 
-def _label_error(env, model, seed):
-    """Mean squared unit-box distance of the policy's edits to the fitted ones, flown by
+def _teacher_distance(env, model, seed):
+    """Mean squared distance of the thrusts of the policy's edits to the teacher's, flown by
     the policy for one episode."""
-    box, obs, total = env.observation, env.reset(seed=seed), 0.0
+    obs, total = env.reset(seed=seed), 0.0
     decisions = env.episode_steps // env.config.action_repeat
     for _ in range(decisions):
         sim = env.sim
-        label, _ = fit_edit(box, sim.obs, env.behavior.teacher_thrusts(sim.state, sim.obs,
-                                                                        env.context), 30, 0.02)
+        thrusts = env.behavior.teacher_thrusts(sim.state, sim.obs, env.context)
         action = model.act(obs)
-        target = box.unit(label.reshape(env.num_agents, -1))
-        total += float((box.unit(action) - target).square().mean())
+        total += float(thrust_distance(env.observation, sim.obs,
+                                       action.reshape(*sim.obs.shape[:-1], -1), thrusts).mean())
         obs = env.step(action)[0]
     return total / decisions
 
@@ -57,18 +56,19 @@ def test_the_velocity_teacher_is_the_expert_pilot_pushed_past_v_star():
     assert not torch.allclose(taught, pilot.track(sim.obs, v_star), atol=1e-3)
 
 
-def test_distillation_brings_the_policy_s_edits_to_the_fitted_ones(tmp_path):
+@pytest.mark.parametrize("loss", ["edits", "thrusts"])
+def test_distillation_brings_the_policy_s_thrusts_to_the_teacher_s(tmp_path, loss):
     env = velocity_env()
     torch.manual_seed(0)
     model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
                         start_concentration=8.0)
-    before = _label_error(env, model, seed=0)
-    rows = distill(env, model, episodes=3, iters=30, lr=0.02, epochs=150, seed=0,
+    before = _teacher_distance(env, model, seed=0)
+    rows = distill(env, model, episodes=3, iters=30, lr=0.02, epochs=150, loss=loss, seed=0,
                    run_dir=tmp_path, progress=False)
     assert [r["episode"] for r in rows] == [0, 1, 2] and rows[-1]["samples"] == 3 * 10 * 16
-    assert (tmp_path / DISTILL_FILE).read_text().startswith("episode,samples,fit_error,loss")
-    after = _label_error(env, model, seed=0)  # the first worlds, now flown by the policy
-    assert after < 0.6 * before  # measured 0.108 -> 0.046
+    assert (tmp_path / DISTILL_FILE).read_text().startswith("episode,samples,flown_error,loss")
+    after = _teacher_distance(env, model, seed=0)  # the first worlds, now flown by the policy
+    assert after < 0.6 * before  # measured 0.271 -> 0.111 (thrusts)
 
 
 def test_distillation_needs_a_behavior_with_a_teacher():
@@ -81,3 +81,5 @@ def test_distillation_needs_a_behavior_with_a_teacher():
         train_ppo(env, cfg, progress=False)
     with pytest.raises(ClaeError, match="distill_iters and distill_epochs must be >= 1"):
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)
+    with pytest.raises(ClaeError, match="distill_loss must be one of edits, thrusts, got 'x'"):
+        train_ppo(velocity_env(), dataclasses.replace(cfg, distill_loss="x"), progress=False)

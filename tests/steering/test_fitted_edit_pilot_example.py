@@ -15,3 +15,14 @@ def test_edits_fitted_to_the_teacher_track_far_closer_than_the_base() -> None:
     assert 0 < fitted["velocity_error"] < 0.6 * base["velocity_error"]  # measured 0.37 -> 0.12
     assert fitted["collision_free_rate"] >= base["collision_free_rate"]
     assert fitted["fit_error"] < 0.05  # squared thrust distance, 4 motors in [-1, 1]
+
+
+def test_edits_fitted_to_the_formation_teacher_hold_the_squares_closer() -> None:
+    """The same for the formation behavior: on 2 episodes (6 s each) the fitted edits have
+    a lower formation error than the base policy, at its collision-free rate."""
+    compare = runpy.run_path(str(EXAMPLE))["compare"]
+    results = compare(2, iters=15, batch=2, episode_seconds=6.0, progress=False,
+                      behavior="formation")
+    base, fitted = results["base"], results["fitted-edit"]
+    assert 0 < fitted["formation_error"] < 0.8 * base["formation_error"]  # 0.150 -> 0.095
+    assert fitted["collision_free_rate"] >= base["collision_free_rate"]

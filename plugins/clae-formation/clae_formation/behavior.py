@@ -9,8 +9,10 @@ from typing import Any
 import torch
 
 from clae_formation.geometry import group_error_per_robot, neighbor_error, radial_error, teammates
+from clae_formation.teacher import formation_nudge
 from clae_formation.terms import FormationShape, combine_shape
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
+from clae_sdk.policies.expert import ExpertPilot
 
 TEAMMATES = 3  # phi_1..3: every teammate of a 4-robot group, nearest first
 TEAMMATE_FEATURES = 5  # xy distance, relative xy position, relative xy velocity
@@ -26,6 +28,13 @@ class FormationConfig:
     """weight of the shape term -(0.6 E_G + 0.4 (0.75 E_nbr + 0.25 E_rad))"""
     w_goal: float = 1.0
     """weight of the goal term -|g - p| / |g0 - p0|"""
+    teacher_gain: float = 1.0
+    """the distillation's teacher (``teacher_thrusts``) nudges each robot by this many m/s
+    per metre of teammate distance error"""
+    teacher_velocity_gain: float = 0.5
+    """and toward its teammates' mean velocity with this gain"""
+    teacher_max_nudge: float = 0.5
+    """at most this fast (m/s; the expert's goal attraction reaches 1 m/s)"""
 
 
 @dataclass
@@ -57,6 +66,7 @@ class FormationBehavior(Behavior):
         self.config = config or FormationConfig()
         self.shape = FormationShape()
         self.goal = GoalShare()
+        self.pilot = ExpertPilot()
 
     def reset(self, state: Any, world: Any) -> FormationContext:
         """The world's groups (every scenario of this behavior has them)."""
@@ -87,6 +97,17 @@ class FormationBehavior(Behavior):
         """``[(w_shape, shape), (w_goal, goal)]``."""
         return [(self.config.w_shape, self.shape.compute(state, context)),
                 (self.config.w_goal, self.goal.compute(state, context))]
+
+    def teacher_thrusts(self, state: Any, obs: torch.Tensor, context: FormationContext
+                        ) -> torch.Tensor:
+        """[E, N, 4] the thrusts of the expert pilot (the one the base policy imitates)
+        flying its field nudged toward the squares (:mod:`clae_formation.teacher`): the
+        teacher of the steering policy's distillation (:mod:`clae_sdk.steering.distill`)."""
+        self.pilot.to(obs.device)
+        cfg = self.config
+        nudge = formation_nudge(state, obs, context.groups, context.side, cfg.teacher_gain,
+                                cfg.teacher_velocity_gain, self.pilot, cfg.teacher_max_nudge)
+        return self.pilot.track(obs, self.pilot.desired_velocity(obs, nudge))
 
     def record_columns(self, state: Any, context: FormationContext) -> dict[str, torch.Tensor]:
         """Per robot: its group's square error, its neighbour and radial errors, the
