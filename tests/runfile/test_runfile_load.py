@@ -64,7 +64,7 @@ def test_set_overrides_fields_of_the_file_and_is_checked_like_it(tmp_path, capsy
     assert parsed["eval"]["alpha"] == 0.25 and parsed["run"]["seed"] == 7
     assert parsed["steer"]["num_envs"] == 2  # the file's other values stay
     cfg = load_run_config(path, overrides=["steer.w_track=3"])  # a behavior's task weight
-    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0}
+    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0, "teacher_gain": 1.0}
     for override, needle in [("steer.nope=1", "steer.nope: unknown field; accepted: behavior"),
                              ("steer.total_steps=many", "steer.total_steps"),
                              ("steer", "expected SECTION.FIELD=VALUE"),
@@ -97,12 +97,13 @@ def test_task_weights_reach_the_behavior(tmp_path):
     from clae_sdk.runfile.context import RunContext
 
     path = tmp_path / "w.toml"
-    path.write_text("[steer]\nw_track = 3\n")
+    path.write_text("[steer]\nw_track = 3\nteacher_gain = 1.5\n")
     cfg = load_run_config(path)
-    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0}
+    assert cfg.steer.task_weights == {"w_track": 3.0, "w_goal": 0.0, "teacher_gain": 1.5}
     behavior = RunContext(cfg).behavior
     registered = get_registry().get("behaviors", "velocity")
     assert behavior.config.w_track == 3.0 and registered.config.w_track == 2.0
+    assert behavior.config.teacher_gain == 1.5 and registered.config.teacher_gain == 1.0
 
 
 BAD_FIELDS = [  # (section, key, TOML value), words the error must contain

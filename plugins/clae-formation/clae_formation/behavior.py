@@ -35,6 +35,8 @@ class FormationConfig:
     """and toward its teammates' mean velocity with this gain"""
     teacher_max_nudge: float = 0.5
     """at most this fast (m/s; the expert's goal attraction reaches 1 m/s)"""
+    teacher_fade: float = 1.0
+    """how far the nudge fades near a cylinder and the goal (1: to nothing, 0: not at all)"""
 
 
 @dataclass
@@ -106,7 +108,8 @@ class FormationBehavior(Behavior):
         self.pilot.to(obs.device)
         cfg = self.config
         nudge = formation_nudge(state, obs, context.groups, context.side, cfg.teacher_gain,
-                                cfg.teacher_velocity_gain, self.pilot, cfg.teacher_max_nudge)
+                                cfg.teacher_velocity_gain, self.pilot, cfg.teacher_max_nudge,
+                                cfg.teacher_fade)
         return self.pilot.track(obs, self.pilot.desired_velocity(obs, nudge))
 
     def record_columns(self, state: Any, context: FormationContext) -> dict[str, torch.Tensor]:

@@ -18,7 +18,7 @@ STRETCHED[2, :2] = torch.tensor([0.8, 0.8])  # robot 2 0.3 m out along the diago
 
 
 def _nudge(pos, vel=None, goal_distance=5.0, obstacle_distance=2.0, gain=2.0,
-           velocity_gain=0.5, max_speed=math.inf):
+           velocity_gain=0.5, max_speed=math.inf, fade=1.0):
     """The nudge of one group of four, every goal ``goal_distance`` away and the nearest
     cylinder ``obstacle_distance`` from every robot."""
     pos = pos.unsqueeze(0)
@@ -28,7 +28,7 @@ def _nudge(pos, vel=None, goal_distance=5.0, obstacle_distance=2.0, gain=2.0,
     obs = torch.zeros(1, 4, 40)
     obs[..., 31:40] = obstacle_distance
     return formation_nudge(state, obs, GROUPS, 0.5, gain, velocity_gain, ExpertPilot(),
-                           max_speed)[0]
+                           max_speed, fade)[0]
 
 
 def test_a_square_flying_together_is_not_nudged():
@@ -69,6 +69,10 @@ def test_the_nudge_is_capped_and_fades_near_a_cylinder_and_near_the_goal():
     half_way = (cfg.obstacle_influence + cfg.obstacle_stop) / 2
     assert torch.allclose(_nudge(STRETCHED, obstacle_distance=half_way), free / 2, atol=1e-5)
     assert torch.allclose(_nudge(STRETCHED, goal_distance=GOAL_FADE / 4), free / 4, atol=1e-5)
+    near_both = {"goal_distance": GOAL_FADE / 4, "obstacle_distance": half_way}
+    assert torch.allclose(_nudge(STRETCHED, fade=0.0, **near_both), free, atol=1e-5)
+    assert torch.allclose(_nudge(STRETCHED, fade=0.5, **near_both),
+                          free * (1 - 0.5 / 2) * (1 - 0.5 * 3 / 4), atol=1e-5)
 
 
 def test_the_teacher_flies_the_expert_field_with_the_nudge():
