@@ -74,18 +74,17 @@ def compare(episodes: int, gain: float | None = None, iters: int = 60, lr: float
     the pilot's mean squared thrust distance to its teacher after the fits (``fit_error``);
     ``gain``: the behavior's ``teacher_gain`` (``None``: its default); ``run``: the steering
     run whose edit box is fitted (default: the shipped ``clae`` one)."""
-    name = behavior
-    run = run or shipped_steer_run(name, "clae")
-    behavior = resolve_behavior(name)
+    run = run or shipped_steer_run(behavior, "clae")
+    taught = resolve_behavior(behavior)
     if gain is not None:
-        behavior = with_task_weights(behavior, {"teacher_gain": gain})
-    spec = spec_from_run(MethodSpec(method="clae"), run, name)
-    shipped, _ = build_method(spec, behavior, device)
+        taught = with_task_weights(taught, {"teacher_gain": gain})
+    spec = spec_from_run(MethodSpec(method="clae"), run, behavior)
+    shipped, _ = build_method(spec, taught, device)
     if not isinstance(shipped, ClosedLoopMethod):
         raise ClaeError(f"{run} is not a closed-loop steering run")
     pilot = FittedEditPilot(shipped, iters, lr)
     base = BaseMethod(load_policy_spec("base", device))
-    out = {method.name: evaluate_method(method, behavior, episodes, device=device, **settings)
+    out = {method.name: evaluate_method(method, taught, episodes, device=device, **settings)
            for method in (base, pilot)}
     out[pilot.name]["fit_error"] = sum(pilot.fit_errors) / len(pilot.fit_errors)
     return out

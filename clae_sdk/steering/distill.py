@@ -44,6 +44,8 @@ COLUMNS = ("episode", "samples", "flown_error", "loss")
 BATCH = 512
 DistillLoss = Literal["edits", "thrusts"]
 LOSSES: tuple[str, ...] = get_args(DistillLoss)
+Objective = Callable[[torch.Tensor, BoxDistribution], torch.Tensor]
+"""A minibatch loss: sample indices and the policy's distribution there -> scalar."""
 
 
 def thrust_distance(control: Control, obs: torch.Tensor, params: torch.Tensor,
@@ -137,10 +139,7 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
     return rows
 
 
-Objective = Callable[[torch.Tensor, BoxDistribution], torch.Tensor]
-
-
-def _objective(loss: str, control: Control, labels: torch.Tensor | None,
+def _objective(loss: DistillLoss, control: Control, labels: torch.Tensor | None,
                obs: torch.Tensor | None, thrusts: torch.Tensor | None) -> Objective:
     """The minibatch loss of ``loss`` at the sample indices ``idx``, given the policy's
     distribution there: the squared unit-box distance to the fitted edits ``labels``
@@ -159,8 +158,7 @@ def _objective(loss: str, control: Control, labels: torch.Tensor | None,
 
 
 def _regress(model: PPOModel, optimizer: torch.optim.Optimizer, inputs: torch.Tensor,
-             loss_of: Objective, epochs: int,
-             generator: torch.Generator) -> float:
+             loss_of: Objective, epochs: int, generator: torch.Generator) -> float:
     """``epochs`` passes of minibatch Adam on ``loss_of(indices, the policy's distribution
     at inputs[indices])``; the last pass's mean loss."""
     total = 0.0
