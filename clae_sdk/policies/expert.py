@@ -19,6 +19,7 @@ from torch import nn
 
 from clae_sdk.sim.params import CrazyflieParams
 
+SDF_CENTER = 35  # observation index of the SDF at the robot's own position (grid centre)
 
 @dataclass(frozen=True)
 class ExpertConfig:
@@ -112,7 +113,7 @@ class ExpertPilot(nn.Module):
         """``... x 1``: 0 outside the nearest cylinder's influence zone, rising to 1 at the
         stop distance (how much the field turns and slows for it)."""
         c = self.cfg
-        d0 = obs[..., 35:36]  # the SDF at the robot itself, the 3 x 3 grid's centre
+        d0 = obs[..., SDF_CENTER:SDF_CENTER + 1]
         return ((c.obstacle_influence - d0) / (c.obstacle_influence - c.obstacle_stop)).clamp(0, 1)
 
     @staticmethod

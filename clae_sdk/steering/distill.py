@@ -128,7 +128,8 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
                 bar.advance(task, 1 / decisions)
             if norm_obs:
                 model.obs_norm.update(torch.cat(data["inputs"][-decisions:]))
-            inputs, labels, seen, wanted = (torch.cat(v) if v else None for v in data.values())
+            inputs, labels, seen, wanted = (torch.cat(data[k]) if data[k] else None
+                                            for k in ("inputs", "labels", "obs", "thrusts"))
             objective = _objective(loss, control, labels, seen, wanted)
             value = _regress(model, optimizer, inputs, objective, epochs, generator)
             rows.append({"episode": episode, "samples": float(len(inputs)),

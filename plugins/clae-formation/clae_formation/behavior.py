@@ -8,7 +8,13 @@ from typing import Any
 
 import torch
 
-from clae_formation.geometry import group_error_per_robot, neighbor_error, radial_error, teammates
+from clae_formation.geometry import (
+    group_error_per_robot,
+    neighbor_error,
+    radial_error,
+    teammate_values,
+    teammates,
+)
 from clae_formation.teacher import formation_nudge
 from clae_formation.terms import FormationShape, combine_shape
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
@@ -83,13 +89,8 @@ class FormationBehavior(Behavior):
         """[E, N, 25] ``[v, g - p, p, phi_1..3, s*]``."""
         pos, vel = state.pos, state.vel
         index, dist = teammates(pos, context.groups)  # [E, N, 3]
-
-        def of_teammates(values: torch.Tensor) -> torch.Tensor:  # [E, N, 2] -> [E, N, 3, 2]
-            rows = index.flatten(1).unsqueeze(-1).expand(-1, -1, values.shape[-1])
-            return values.gather(1, rows).view(*index.shape, values.shape[-1])
-
-        rel_p = of_teammates(pos[..., :2]) - pos[..., None, :2]
-        rel_v = of_teammates(vel[..., :2]) - vel[..., None, :2]
+        rel_p = teammate_values(pos[..., :2], index) - pos[..., None, :2]
+        rel_v = teammate_values(vel[..., :2], index) - vel[..., None, :2]
         phi = torch.cat([dist.unsqueeze(-1), rel_p, rel_v], -1).flatten(-2)
         side = pos.new_full((*pos.shape[:2], 1), context.side)
         return torch.cat([vel, state.goals - pos, pos, phi, side], -1)

@@ -72,6 +72,13 @@ def teammates(pos: torch.Tensor, groups: torch.Tensor) -> tuple[torch.Tensor, to
     return near.indices, near.values
 
 
+def teammate_values(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """[E, N, 3, D] the ``values`` [E, N, D] of every robot's teammates ``index`` [E, N, 3]
+    (:func:`teammates`' indices)."""
+    rows = index.flatten(1).unsqueeze(-1).expand(-1, -1, values.shape[-1])
+    return values.gather(1, rows).view(*index.shape, values.shape[-1])
+
+
 def neighbor_error(pos: torch.Tensor, groups: torch.Tensor, side: float,
                    dist: torch.Tensor | None = None) -> torch.Tensor:
     """[E, N] neighbour error ``E_nbr`` (m): the 2 nearest teammates against ``side``

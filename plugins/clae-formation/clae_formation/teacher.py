@@ -18,7 +18,7 @@ from typing import Any
 
 import torch
 
-from clae_formation.geometry import teammates
+from clae_formation.geometry import teammate_values, teammates
 from clae_sdk.policies.expert import ExpertPilot
 
 GOAL_FADE = 1.0  # m from the goal where the nudge has faded to nothing
@@ -32,12 +32,10 @@ def formation_nudge(state: Any, obs: torch.Tensor, groups: torch.Tensor, side: f
     pos, vel = state.pos, state.vel
     index, dist = teammates(pos, groups)  # [E, N, 3], nearest first
     wanted = pos.new_tensor([side, side, side * math.sqrt(2.0)])
-    rows = index.flatten(1).unsqueeze(-1).expand(-1, -1, 3)
-    mate_pos = pos.gather(1, rows).view(*index.shape, 3)
-    mate_vel = vel.gather(1, rows).view(*index.shape, 3)
-    toward = (mate_pos - pos.unsqueeze(2))[..., :2] / dist.clamp_min(1e-3).unsqueeze(-1)
+    toward = teammate_values(pos[..., :2], index) - pos[..., None, :2]
+    toward = toward / dist.clamp_min(1e-3).unsqueeze(-1)
     shape = ((dist - wanted).unsqueeze(-1) * toward).sum(2)
-    match = (mate_vel.mean(2) - vel)[..., :2]
+    match = teammate_values(vel[..., :2], index).mean(2) - vel[..., :2]
     nudge = gain * shape + velocity_gain * match
     nudge = nudge * (max_speed / nudge.norm(dim=-1, keepdim=True).clamp_min(1e-9)).clamp(max=1)
     near_goal = 1 - ((state.goals - pos).norm(dim=-1, keepdim=True) / GOAL_FADE).clamp(0, 1)
