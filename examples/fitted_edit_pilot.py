@@ -6,13 +6,15 @@ policies) it fits the shipped run's edit (its SAE, latents, edit form and box) b
 :func:`~clae_sdk.steering.distill.fit_edit` so that the edited base policy's thrusts at
 that step come closest to the behavior's teacher (``teacher_thrusts``; velocity: the
 expert pilot's controller flying ``v* + K (v* - v)``; formation: the expert's field nudged
-toward the squares), then holds it. Like a steering policy it sees the present only, no
+toward the squares; stealth: the expert's field routed round the cameras' zones), then
+holds it. Like a steering policy it sees the present only, no
 preview of the reference. It prints the behavior's metrics, CF and SR next to the base
 policy's on the same deterministic episodes as ``clae eval``.
 
     python examples/fitted_edit_pilot.py                     # velocity, 1000 episodes, ~25 min
     python examples/fitted_edit_pilot.py --episodes 64 --gain 0.5 --iters 30
     python examples/fitted_edit_pilot.py --behavior formation --episodes 32
+    python examples/fitted_edit_pilot.py --behavior stealth --episodes 64
 """
 
 from __future__ import annotations
@@ -77,6 +79,9 @@ def compare(episodes: int, gain: float | None = None, iters: int = 60, lr: float
     run = run or shipped_steer_run(behavior, "clae")
     taught = resolve_behavior(behavior)
     if gain is not None:
+        if not hasattr(getattr(taught, "config", None), "teacher_gain"):
+            raise ClaeError(f"--gain sets a behavior's teacher_gain; behavior {behavior!r} "
+                            f"has none (velocity and formation have one)")
         taught = with_task_weights(taught, {"teacher_gain": gain})
     spec = spec_from_run(MethodSpec(method="clae"), run, behavior)
     shipped, _ = build_method(spec, taught, device)
@@ -93,7 +98,7 @@ def compare(episodes: int, gain: float | None = None, iters: int = 60, lr: float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--behavior", default="velocity",
-                        help="a behavior with a teacher: velocity or formation")
+                        help="a behavior with a teacher: velocity, formation or stealth")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--gain", type=float, default=None, metavar="K",
                         help="the behavior's teacher_gain (velocity: the teacher flies "

@@ -26,3 +26,14 @@ def test_edits_fitted_to_the_formation_teacher_hold_the_squares_closer() -> None
     base, fitted = results["base"], results["fitted-edit"]
     assert 0 < fitted["formation_error"] < 0.8 * base["formation_error"]  # 0.150 -> 0.095
     assert fitted["collision_free_rate"] >= base["collision_free_rate"]
+
+
+def test_edits_fitted_to_the_stealth_teacher_are_seen_far_less() -> None:
+    """The same for the stealth behavior: on 2 episodes (6 s each) the fitted edits, flying
+    the expert's way round the zones, are seen far less than the base policy."""
+    compare = runpy.run_path(str(EXAMPLE))["compare"]
+    results = compare(2, iters=15, batch=2, episode_seconds=6.0, progress=False,
+                      behavior="stealth")
+    base, fitted = results["base"], results["fitted-edit"]
+    assert fitted["watchability"] < 0.5 * base["watchability"]  # measured 4,249 -> 994
+    assert fitted["collision_free_rate"] >= base["collision_free_rate"]

@@ -9,10 +9,15 @@ from typing import Any
 import torch
 
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
+from clae_sdk.policies.expert import ExpertConfig, ExpertPilot
 from clae_sdk.sim.cameras import exposure
+from clae_sdk.sim.params import SimConfig
 from clae_stealth import motion
 from clae_stealth.cameras import GRID_STEP, zone_grid
+from clae_stealth.teacher import RouteMaps, route_maps, routed_nudge
 from clae_stealth.terms import MarginPenalty, ZonePenalty
+
+ROUTE_AREA = (SimConfig.room_low[:2], SimConfig.room_high[:2])  # xy the route maps cover
 
 
 @dataclass(frozen=True)
@@ -31,6 +36,13 @@ class StealthConfig:
     """exponent kappa of the soft margin penalty"""
     episode_seconds: float = 15.0
     """episode length Watchability is counted over (the simulator's default episode)"""
+    teacher_penalty: float = 1.0
+    """the distillation's teacher (``teacher_thrusts``) routes each robot around the zones
+    as if a metre inside one cost ``1 + teacher_penalty`` metres"""
+    teacher_margin: float = 0.25
+    """that extra cost falls to nothing this far (m) outside a zone"""
+    teacher_speed: float = 1.5
+    """the teacher's top speed (m/s; the expert the base policy imitates: 1)"""
 
 
 @dataclass
@@ -39,6 +51,8 @@ class StealthContext:
     recorded horizontal velocity for the turn rate."""
 
     start_distance: torch.Tensor
+    routes: RouteMaps | None = field(default=None, repr=False, compare=False)
+    """the teacher's route maps, made the first time it is asked"""
     _last: tuple[Any, torch.Tensor, torch.Tensor] | None = field(
         default=None, init=False, repr=False, compare=False)
 
@@ -73,6 +87,7 @@ class StealthBehavior(Behavior):
         self.zone = ZonePenalty()
         self.margin = MarginPenalty(margin=self.config.margin, exponent=self.config.exponent)
         self.goal = GoalShare()
+        self.pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_speed))
 
     def reset(self, state: Any, world: Any) -> StealthContext:
         """The start distances; the world must have cameras."""
@@ -91,6 +106,24 @@ class StealthBehavior(Behavior):
         return [(self.config.w_zone, self.zone.compute(state, context)),
                 (self.config.w_margin, self.margin.compute(state, context)),
                 (self.config.w_goal, self.goal.compute(state, context))]
+
+    def teacher_thrusts(self, state: Any, obs: torch.Tensor, context: StealthContext
+                        ) -> torch.Tensor:
+        """[E, N, 4] the thrusts of the expert pilot (the one the base policy imitates)
+        flying its field with the goal attraction routed round the zones
+        (:mod:`clae_stealth.teacher`): the teacher of the steering policy's distillation
+        (:mod:`clae_sdk.steering.distill`)."""
+        if self.pilot.cfg.max_speed != self.config.teacher_speed:  # a copy with new settings
+            self.pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_speed))
+        self.pilot.to(obs.device)
+        if context.routes is None:
+            context.routes = route_maps(state.cameras, state.camera_radius, state.goals,
+                                        *ROUTE_AREA, penalty=self.config.teacher_penalty,
+                                        margin=self.config.teacher_margin,
+                                        obstacles=state.obstacles,
+                                        obstacle_radius=state.obstacle_radius)
+        nudge = routed_nudge(context.routes, state.pos, obs, self.pilot)
+        return self.pilot.track(obs, self.pilot.desired_velocity(obs, nudge))
 
     def record_columns(self, state: Any, context: StealthContext) -> dict[str, torch.Tensor]:
         """Per robot and step: ``exposures`` (cameras that see it), ``watch_events`` (the
