@@ -81,7 +81,7 @@ def compare(episodes: int, gain: float | None = None, iters: int = 60, lr: float
     if gain is not None:
         if not hasattr(getattr(taught, "config", None), "teacher_gain"):
             raise ClaeError(f"--gain sets a behavior's teacher_gain; behavior {behavior!r} "
-                            f"has none (velocity and formation have one)")
+                            f"has none")
         taught = with_task_weights(taught, {"teacher_gain": gain})
     spec = spec_from_run(MethodSpec(method="clae"), run, behavior)
     shipped, _ = build_method(spec, taught, device)

@@ -3,6 +3,10 @@
 import runpy
 from pathlib import Path
 
+import pytest
+
+from clae_sdk.errors import ClaeError
+
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "fitted_edit_pilot.py"
 
 
@@ -37,3 +41,9 @@ def test_edits_fitted_to_the_stealth_teacher_are_seen_far_less() -> None:
     base, fitted = results["base"], results["fitted-edit"]
     assert fitted["watchability"] < 0.5 * base["watchability"]  # measured 4,249 -> 994
     assert fitted["collision_free_rate"] >= base["collision_free_rate"]
+
+
+def test_a_gain_for_a_teacher_without_one_is_refused_by_name() -> None:
+    compare = runpy.run_path(str(EXAMPLE))["compare"]
+    with pytest.raises(ClaeError, match="teacher_gain; behavior 'stealth' has none"):
+        compare(1, gain=1.0, behavior="stealth", progress=False)

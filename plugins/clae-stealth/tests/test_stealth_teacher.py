@@ -59,7 +59,6 @@ def test_a_cylinder_in_the_way_is_flown_round():
 
 def test_the_nudge_leaves_a_free_straight_way_alone_and_is_zero_near_the_goal():
     pilot = ExpertPilot()
-    maps = _maps(AWAY, [0.0, 0.0])
     pos = torch.tensor([[[2.0, 1.0, 1.0], [0.1, 0.1, 1.0]]])
     maps = route_maps(AWAY, 2.5, torch.tensor([[[0.0, 0.0, 1.0]] * 2]), *ROOM)
     obs = torch.zeros(1, 2, 40)
