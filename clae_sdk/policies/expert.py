@@ -72,8 +72,7 @@ class ExpertPilot(nn.Module):
         cylinders, the speed cap and the barriers (a behavior's teacher uses it)."""
         c = self.cfg
         rel = obs[..., 0:3]
-        dist = rel.norm(dim=-1, keepdim=True)
-        v_des = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
+        v_des = -rel * self.attraction_gain(rel.norm(dim=-1, keepdim=True))
         if nudge is not None:
             v_des = v_des + nudge
 
@@ -108,6 +107,12 @@ class ExpertPilot(nn.Module):
         lift = ((c.min_height - z) / c.min_height).clamp(0, 1)
         v_des = v_des + torch.cat([torch.zeros_like(v_des[..., :2]), lift], -1)
         return v_des
+
+    def attraction_gain(self, dist: torch.Tensor) -> torch.Tensor:
+        """The goal attraction's gain (1/s) at ``dist`` m from the goal: the attraction is
+        ``-(p - g)`` times it, saturating at ``max_speed``."""
+        c = self.cfg
+        return c.goal_gain / (1 + c.goal_gain * dist / c.max_speed)
 
     def obstacle_weight(self, obs: torch.Tensor) -> torch.Tensor:
         """``... x 1``: 0 outside the nearest cylinder's influence zone, rising to 1 at the

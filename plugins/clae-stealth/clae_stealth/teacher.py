@@ -43,13 +43,14 @@ class RouteMaps:
 
     def sample(self, xy: torch.Tensor) -> torch.Tensor:
         """[E, N] the robots' cost-to-go at ``xy`` [E, N, 2] (bilinear, clamped to the room)."""
-        _, nx, ny = self.values.shape
-        scale = xy.new_tensor([nx - 1, ny - 1])
-        unit = (xy - xy.new_tensor(self.low)) / (self.step * scale)  # 0..1 across the grid
-        grid = (2 * unit - 1).flip(-1).reshape(-1, 1, 1, 2)  # grid_sample wants (y, x)
-        maps = self.values[self.index.reshape(-1)].unsqueeze(1)  # [E*N, 1, X, Y]
-        picked = F.grid_sample(maps, grid, align_corners=True, padding_mode="border")
-        return picked.reshape(xy.shape[:-1])
+        values, (_, nx, ny) = self.values, self.values.shape
+        cell = (xy - xy.new_tensor(self.low)) / self.step
+        x, y = cell[..., 0].clamp(0, nx - 1), cell[..., 1].clamp(0, ny - 1)
+        i, j = x.floor().long().clamp(max=nx - 2), y.floor().long().clamp(max=ny - 2)
+        fx, fy = x - i, y - j
+        k = self.index
+        return ((values[k, i, j] * (1 - fy) + values[k, i, j + 1] * fy) * (1 - fx)
+                + (values[k, i + 1, j] * (1 - fy) + values[k, i + 1, j + 1] * fy) * fx)
 
     def direction(self, xy: torch.Tensor) -> torch.Tensor:
         """[E, N, 2] unit direction of steepest descent of the cost-to-go at ``xy``."""
@@ -126,12 +127,10 @@ def routed_nudge(maps: RouteMaps, pos: torch.Tensor, obs: torch.Tensor, pilot: E
     ``p - g``) into one along the route, in xy, as fast as the expert's attraction from the
     cost-to-go away (the route is longer than the straight line); zero within
     ``GOAL_FADE`` of the goal and in z."""
-    c = pilot.cfg
     rel = obs[..., 0:3]
     dist = rel.norm(dim=-1, keepdim=True)
-    attraction = -rel * (c.goal_gain / (1 + c.goal_gain * dist / c.max_speed))
+    attraction = -rel * pilot.attraction_gain(dist)
     left = torch.maximum(maps.sample(pos[..., :2]).unsqueeze(-1), dist)
-    speed = c.goal_gain * left / (1 + c.goal_gain * left / c.max_speed)
-    routed = maps.direction(pos[..., :2]) * speed
+    routed = maps.direction(pos[..., :2]) * (left * pilot.attraction_gain(left))
     nudge = (routed - attraction[..., :2]) * (dist > GOAL_FADE)
     return torch.cat([nudge, torch.zeros_like(nudge[..., :1])], -1)
