@@ -36,6 +36,11 @@ def train(
     ] = "reconstruction",
     action_repeat: Annotated[int, typer.Option(
         min=1, help="Simulator steps each edit is held for (must divide the episode).")] = 1,
+    fade_near: Annotated[float, typer.Option(
+        min=0.0, help="Within this distance (m) of a cylinder the edit is off.")] = 0.0,
+    fade_far: Annotated[float, typer.Option(
+        min=0.0, help="From this distance (m) of a cylinder out the whole edit is flown "
+                      "(0: no fade).")] = 0.0,
     steps: Annotated[int, typer.Option(
         min=1, help="Total agent-steps (env steps x envs x drones).")] = 2_000_000,
     envs: Annotated[int, typer.Option(min=1, help="Envs simulated at once.")] = 64,
@@ -81,7 +86,8 @@ def train(
     resolve_device(device)  # a bad or missing device fails before anything is built
     env_cfg = SteeringEnvConfig(num_envs=envs, num_drones=drones, scenario=scenario, noise=noise,
                                 episode_seconds=seconds, seed=seed, splice=splice,
-                                action_repeat=action_repeat, device=device)
+                                action_repeat=action_repeat, fade_near=fade_near,
+                                fade_far=fade_far, device=device)
     env = build_steering_env(sae, selected, behavior, edit, policy, env_cfg,
                              latents_option=source)
     cfg = PPOConfig(total_steps=steps, num_steps=num_steps, lr=lr, head=head, seed=seed,

@@ -27,6 +27,7 @@ from clae_sdk.sae.base import SAEBasis
 from clae_sdk.steering.actor_critic import ActorCritic
 from clae_sdk.steering.build import STEER_CONFIG as RECORD_FILE
 from clae_sdk.steering.build import record_sae
+from clae_sdk.steering.fade import EditFade, fade_from_record
 
 STEER_CONFIG = f"steer/{RECORD_FILE}"
 ACTOR_DIR = "steer/actor"
@@ -44,6 +45,7 @@ class SteerPart:
     actor: ActorCritic
     actor_dir: Path
     action_repeat: int = 1
+    fade: EditFade | None = None
 
 
 @dataclass
@@ -114,7 +116,8 @@ def _steer_part(root: Path) -> SteerPart:
     actor_dir = root / ACTOR_DIR
     return SteerPart(path, str(_field(record, path, "behavior")), str(_field(record, path, "edit")),
                      str(record.get("splice", "reconstruction")), _latents(record, path, root),
-                     load_actor(actor_dir), actor_dir, _action_repeat(record, path))
+                     load_actor(actor_dir), actor_dir, _action_repeat(record, path),
+                     fade_from_record(record, path))
 
 
 def _action_repeat(record: dict[str, Any], path: Path) -> int:

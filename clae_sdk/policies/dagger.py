@@ -25,9 +25,10 @@ from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.eval import evaluate_policy
 from clae_sdk.policies.attention import AttentionNavPolicy, AttentionPolicyConfig
 from clae_sdk.policies.checkpoint import save_policy
-from clae_sdk.policies.expert import SDF_CENTER, ExpertPilot
+from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.progress import progress_bar
 from clae_sdk.sim.core import Simulator
+from clae_sdk.sim.observations import SDF_CENTER
 from clae_sdk.sim.params import SimConfig
 
 NEIGHBOR = slice(19, 22)  # observation indices of the nearest neighbor's relative position

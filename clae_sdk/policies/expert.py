@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from clae_sdk.sim.observations import SDF_CENTER
 from clae_sdk.sim.params import CrazyflieParams
 
-SDF_CENTER = 35  # observation index of the SDF at the robot's own position (grid centre)
 
 @dataclass(frozen=True)
 class ExpertConfig:

@@ -96,6 +96,10 @@ HELP = {
               "splice": "reconstruction: x' = D(l'); error_preserving: x' = x + D(l') - D(l)",
               "action_repeat": "simulator steps each edit is held for (the steering policy "
                                "acts at 100 / K Hz)",
+              "fade_near": "within this distance (m) of a cylinder's surface the edit is "
+                           "off (see fade_far)",
+              "fade_far": "from this distance (m) out the whole edit is flown; in between "
+                          "it fades linearly (0 and 0: no fade)",
               "w_stab": "weight of r_stab = -1[C > 0]",
               "lambda_crash": "penalty per new collision"},
     "eval": {"methods": "methods to evaluate: base, sae (the SAE spliced in, no edit), "
@@ -126,6 +130,7 @@ MINIMUM = {
     "steer": {"num_envs": 1, "num_drones": 1, "episode_seconds": 0.01, "total_steps": 1,
               "num_steps": 1, "lr": 0.0, "num_minibatches": 1, "update_epochs": 1,
               "hidden": 1, "checkpoint_every": 1, "reward_scale": 0.0, "action_repeat": 1,
+              "fade_near": 0.0, "fade_far": 0.0,
               "distill_episodes": 0, "distill_iters": 1, "distill_lr": 0.0,
               "distill_epochs": 1, "warm_start_episodes": 0, "warm_start_window": 1,
               "warm_start_lr": 0.0,

@@ -21,6 +21,7 @@ from clae_sdk.sim.sdf import sdf_grid
 
 SELF_DIM = 19
 SDF_DIM = 9
+SDF_CENTER = SELF_DIM + 6 * 2 + 4  # 35: the SDF at the robot's own position (2 neighbours)
 
 
 def obs_dim(num_neighbors: int) -> int:

@@ -13,6 +13,7 @@ from clae_sdk.behavior import Behavior
 from clae_sdk.errors import ClaeError
 from clae_sdk.rewards import RewardWeights
 from clae_sdk.steering.env import BehaviorEnv, SteeringEnv, SteeringEnvConfig
+from clae_sdk.steering.fade import fade_record
 
 STEER_CONFIG = "steer_config.json"  # what ``clae steer train`` records in its run directory
 
@@ -103,7 +104,7 @@ def steer_record(env: SteeringEnv, sae: str | Path, edit: str, policy: str) -> d
     return {**env_record(env), "edit": edit, "sae": str(Path(sae).resolve()),
             "latents": [int(j) for j in env.latents.tolist()], "policy": policy,
             "point": env.point.path, "splice": env.config.splice,
-            "num_params": env.num_params}
+            "num_params": env.num_params, **fade_record(env.observation.fade)}
 
 
 def record_sae(steer_dir: str | Path, record: dict[str, Any]) -> Path:

@@ -20,12 +20,15 @@ of two losses (``loss``):
   thrusts it sets, so this leaves the policy free to pick among the edits that fly the same
   thrusts, and only the first episode needs the fits.
 
+The episodes are flown through the env (with its edit's fade near cylinders, if any), but
+the fits and losses leave the fade out: the policy is fitted to the teacher everywhere.
 What the teacher cannot give (a collision penalty, the goal term) the gradient warm start
 and PPO, which follow, still learn.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Literal, get_args
@@ -96,7 +99,11 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
                         f"got {iters}, {epochs} and {lr}")
     if loss not in LOSSES:
         raise ClaeError(f"steer.distill_loss must be one of {', '.join(LOSSES)}, got {loss!r}")
+    # fitted without the edit's fade near cylinders (fade.py), if the env flies one: the
+    # policy learns the teacher there too, for the steps where the fade lets it back in
     control = env.observation
+    if getattr(control, "fade", None) is not None:
+        control = dataclasses.replace(control, fade=None)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     data: dict[str, list[torch.Tensor]] = {"inputs": [], "labels": [], "obs": [], "thrusts": []}
     rows: list[dict[str, float]] = []

@@ -64,6 +64,7 @@ from clae_sdk.intervention import InterventionPoint
 from clae_sdk.rewards import RewardWeights, steering_reward
 from clae_sdk.sae.base import SAEBasis
 from clae_sdk.sim.core import Simulator
+from clae_sdk.steering.fade import EditFade
 
 
 @dataclass
@@ -78,7 +79,15 @@ class SteeringEnvConfig:
     seed: int = 0
     splice: Splice = "reconstruction"
     action_repeat: int = 1
+    fade_near: float = 0.0
+    fade_far: float = 0.0
     device: str = "cpu"
+
+    @property
+    def fade(self) -> EditFade | None:
+        """The edit's fade near cylinders (:mod:`~clae_sdk.steering.fade`; none with both
+        distances 0)."""
+        return EditFade.from_settings(self.fade_near, self.fade_far)
 
 
 def steered_actions(policy: nn.Module, point: InterventionPoint, form: EditForm,
@@ -125,17 +134,20 @@ class SteeringObservation(BoxActions):
     high: torch.Tensor
     identity: torch.Tensor
     latents: torch.Tensor
+    fade: EditFade | None = None
 
     @classmethod
     def build(cls, policy: nn.Module, point: InterventionPoint, form: EditForm,
               target: EditTarget, behavior: Behavior,
-              device: torch.device | str = "cpu") -> SteeringObservation:
-        """The layout of ``form`` edits of ``target``'s latents, tensors on ``device``."""
+              device: torch.device | str = "cpu", fade: EditFade | None = None
+              ) -> SteeringObservation:
+        """The layout of ``form`` edits of ``target``'s latents, tensors on ``device``,
+        flown through ``fade`` if one is given."""
         k = len(target.latents)
         low, high = form.bounds(k)
         return cls(policy, point, form, target, behavior, low.to(device, torch.float32),
                    high.to(device, torch.float32), form.identity(k).to(device, torch.float32),
-                   target.latents.to(device))
+                   target.latents.to(device), fade)
 
     @property
     def dim(self) -> int:
@@ -157,7 +169,9 @@ class SteeringObservation(BoxActions):
 
     def thrusts(self, obs: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
         """The base policy's actions ``[E, N, 4]`` for ``obs [E, N, 40]`` under the edit
-        ``params [E, N, P]``."""
+        ``params [E, N, P]`` (faded near cylinders by ``fade``, if any)."""
+        if self.fade is not None:
+            params = self.fade.apply(params, self.identity, obs)
         return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
 
 
@@ -342,7 +356,7 @@ class SteeringEnv(BehaviorEnv):
             frozen.requires_grad_(False)
         self.target = EditTarget(self.sae, latents, config.splice)
         control = SteeringObservation.build(self.policy, point, form, self.target, behavior,
-                                            device)
+                                            device, config.fade)
         self.latents = control.latents
         self.action_start = control.identity  # PPO starts its policy at the unedited policy
         super().__init__(control, behavior, config, weights)

@@ -27,6 +27,7 @@ from clae_sdk.eval import DEFAULT_BATCH
 from clae_sdk.linear_probe import DEFAULT_RIDGE, ProbeTarget
 from clae_sdk.steering.actor_critic import ActorCritic
 from clae_sdk.steering.build import STEER_CONFIG, check_latents, record_sae
+from clae_sdk.steering.fade import EditFade, fade_from_record
 from clae_sdk.steering.methods import SteeringMethod
 from clae_sdk.steering.policy_actor_critic import PolicyActorCritic
 from clae_sdk.steering.policy_training import TRAININGS
@@ -51,6 +52,7 @@ class MethodSpec:
     actor: Path | None = None
     splice: str = "reconstruction"
     action_repeat: int = 1
+    fade: EditFade | None = None
     alpha: float | None = None
     eta: float | None = None
     linear_probe: Path | None = None
@@ -102,7 +104,8 @@ def spec_from_run(spec: MethodSpec, run: Path, behavior: str) -> MethodSpec:
                        latents=[int(j) for j in record["latents"]],
                        latents_option=f"--run {run}", policy=str(record["policy"]),
                        splice=str(record.get("splice", "reconstruction")),
-                       action_repeat=int(record.get("action_repeat", 1)))
+                       action_repeat=int(record.get("action_repeat", 1)),
+                       fade=fade_from_record(record, path))
     except (KeyError, TypeError, ValueError) as exc:
         raise ClaeError(f"{path}: bad or missing field ({exc!r})") from exc
 
@@ -203,7 +206,7 @@ def _closed_loop(spec: MethodSpec, policy, point, behavior: Behavior, device: st
     return ClosedLoopMethod(spec.method, actor, policy, point, form,
                             EditTarget(sae, latents, spec.splice), behavior, device,
                             settings={"actor": str(spec.actor), "sae": str(spec.sae)},
-                            action_repeat=spec.action_repeat)
+                            action_repeat=spec.action_repeat, fade=spec.fade)
 
 
 def _fixed_scalar(spec: MethodSpec, policy, point, device: str

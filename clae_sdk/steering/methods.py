@@ -5,7 +5,8 @@ intervention point (``fused`` for ``base``): ``x = F(o)``, ``x' = edit(x)``, ``u
 * ``clae`` / ``multiplicative``: a trained steering policy (:class:`ClosedLoopMethod`)
   reads the steering observation exactly as :class:`~clae_sdk.steering.env.SteeringEnv`
   builds it, takes the head's deterministic action as the edit parameters (affine or
-  multiplicative edit form) and edits through :func:`steered_actions`.
+  multiplicative edit form) and edits through :func:`steered_actions` (faded near
+  cylinders if its run was, :mod:`~clae_sdk.steering.fade`).
 * ``sae``: the SAE reconstruction spliced in, nothing edited (``x' = D(E(x))``), through
   :func:`sae_splice_method`: how much the SAE alone changes the policy.
 * ``fixed-scalar``: ``x' = x + alpha d_j`` (the ``fixed_scalar`` edit form of the
@@ -34,6 +35,7 @@ from clae_sdk.linear_probe import DEFAULT_ETA, LinearProbe
 from clae_sdk.sae.base import SAEBasis
 from clae_sdk.steering.actor_critic import ActorCritic
 from clae_sdk.steering.env import SteeringObservation, steered_actions
+from clae_sdk.steering.fade import EditFade, fade_record
 
 
 class SteeringMethod(ABC):
@@ -115,11 +117,12 @@ class ClosedLoopMethod(SteeringMethod):
     def __init__(self, name: str, actor: ActorCritic, policy: nn.Module,
                  point: InterventionPoint, form: EditForm, target: EditTarget,
                  behavior: Behavior, device: str | torch.device = "cpu",
-                 settings: dict[str, Any] | None = None, action_repeat: int = 1):
+                 settings: dict[str, Any] | None = None, action_repeat: int = 1,
+                 fade: EditFade | None = None):
         self.name, self.actor, self.policy, self.point, self.form, self.target = (
             name, actor, policy, point, form, target)
         self.observation = SteeringObservation.build(policy, point, form, target, behavior,
-                                                     device)
+                                                     device, fade)
         num_params = form.num_params(len(target.latents))
         if (actor.obs_dim, actor.action_dim) != (self.observation.dim, num_params):
             raise ClaeError(f"the steering policy takes obs_dim={actor.obs_dim} and gives "
@@ -143,12 +146,12 @@ class ClosedLoopMethod(SteeringMethod):
             self.held = params.reshape(e, n, -1)
             self.params = self.observation.next_params(self.held)
         self.tick += 1
-        return steered_actions(self.policy, self.point, self.form, self.target, obs, self.held)
+        return self.observation.thrusts(obs, self.held)
 
     def config(self) -> dict[str, Any]:
         return {"edit": self.form.name, "latents": [int(j) for j in self.target.latents],
                 "splice": self.target.splice, "action_repeat": self.action_repeat,
-                **self.settings}
+                **fade_record(self.observation.fade), **self.settings}
 
 
 class LinearProbeMethod(SteeringMethod):

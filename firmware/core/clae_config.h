@@ -14,6 +14,8 @@
 #define CLAE_NEIGHBOR_DIM (CLAE_NUM_NEIGHBORS * CLAE_NEIGHBOR_FEATURES)
 #define CLAE_SDF_DIM 9
 #define CLAE_OBS_DIM (CLAE_SELF_DIM + CLAE_NEIGHBOR_DIM + CLAE_SDF_DIM)
+/* The SDF at the robot's own position (the 3 x 3 grid's centre). */
+#define CLAE_SDF_CENTER (CLAE_SELF_DIM + CLAE_NEIGHBOR_DIM + 4)
 #define CLAE_ACTION_DIM 4
 
 /* Capacity limits. */

@@ -1,6 +1,7 @@
 /* CLAE onboard core: checking a model against the core's limits. */
 #include "clae_model.h"
 
+#include <math.h>
 #include <stddef.h>
 
 #include "clae_behavior.h"
@@ -29,6 +30,10 @@ static int steer_ok(const clae_steer_model_t *s, const clae_sae_model_t *sae) {
   const int hidden = s->layer[0].out;
   const int outputs = s->head_type == CLAE_HEAD_BETA ? 2 * p : p;
   if (k < 1 || k > CLAE_MAX_LATENTS || p < 1 || p > CLAE_MAX_PARAMS || s->action_repeat < 1) {
+    return 0;
+  }
+  if (!(s->fade_near == 0.0f && s->fade_far == 0.0f) &&
+      !(s->fade_near >= 0.0f && s->fade_near < s->fade_far && isfinite(s->fade_far))) {
     return 0;
   }
   if (p != (s->edit_form == CLAE_EDIT_AFFINE ? 2 * k : k)) {

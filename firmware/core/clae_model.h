@@ -61,6 +61,8 @@ typedef struct {
   uint16_t num_params;  /* P */
   uint16_t obs_dim;     /* head_dim + k + P */
   uint16_t action_repeat; /* K: the actor acts every K-th step, its params held in between */
+  float fade_near;           /* the edit flown is identity + w (params - identity), w = */
+  float fade_far;            /* clamp((sdf - near) / (far - near), 0, 1); both 0: no fade */
   const uint16_t *latents;   /* k selected latent indices */
   const float *edit_low;     /* P: the edit form's bounds (clamp, unit coordinates) */
   const float *edit_high;

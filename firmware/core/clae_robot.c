@@ -49,10 +49,26 @@ static void run_actor(const clae_model_t *m, clae_robot_t *r, const clae_head_in
   out->steered = 1;
 }
 
+/* The edit flown: the held params faded toward the identity near a cylinder
+ * (clae_sdk/steering/fade.py), or the held params themselves without a fade. */
+static const float *faded_params(const clae_steer_model_t *s, const clae_robot_t *r,
+                                 const float *obs, float *faded) {
+  if (s->fade_near == 0.0f && s->fade_far == 0.0f) {
+    return r->held;
+  }
+  const float weight =
+      clae_clampf((obs[CLAE_SDF_CENTER] - s->fade_near) / (s->fade_far - s->fade_near), 0.0f, 1.0f);
+  for (int i = 0; i < s->num_params; ++i) {
+    faded[i] = s->identity[i] + weight * (r->held[i] - s->identity[i]);
+  }
+  return faded;
+}
+
 static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_head_input_t *in,
                        clae_scratch_t *w, clae_output_t *out) {
   const clae_steer_model_t *s = m->steer;
   const int d = m->sae->d_in, k = s->num_latents;
+  float faded[CLAE_MAX_PARAMS];
   clae_sae_encode(m->sae, out->fused, w->latents);
   for (int i = 0; i < k; ++i) {
     out->selected[i] = w->latents[m->sae->selected_only ? i : s->latents[i]];
@@ -62,7 +78,8 @@ static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_head_i
   }
   r->tick++;
   memcpy(out->params, r->held, sizeof(float) * s->num_params);
-  if (!clae_edit_apply(s, m->sae, out->fused, w->latents, r->held, out->edited, &w->edit)) {
+  const float *flown = faded_params(s, r, out->obs, faded);
+  if (!clae_edit_apply(s, m->sae, out->fused, w->latents, flown, out->edited, &w->edit)) {
     out->flags |= CLAE_FLAG_STEER_FALLBACK; /* non-finite params: unedited, as EditForm.apply */
     return;
   }

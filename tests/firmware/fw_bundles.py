@@ -77,6 +77,9 @@ RANDOM = {
     "random-stealth-multiplicative-gaussian": {"behavior": "stealth", "edit": "multiplicative",
                                                "head": "gaussian", "latents": (5, 30, 64, 99),
                                                "splice": "error_preserving", "seed": 9},
+    # the edit faded out near cylinders (steering/fade.py), wide so that many steps fade
+    "random-stealth-fade": {"behavior": "stealth", "latents": (5, 30, 64, 99),
+                            "splice": "error_preserving", "fade": (0.3, 1.2), "seed": 10},
 }
 SHIPPED = {f"shipped-{p.relative_to(ARTIFACTS).as_posix()}": p
            for p in shipped_steering_bundles()}
@@ -103,7 +106,7 @@ def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
                   splice: str = "reconstruction", latents: tuple[int, ...] = (9, 13, 82, 6),
                   d_sae: int = 120, seed: int = 0, near_identity: bool = False,
                   action_repeat: int | None = None, sae_from: str | None = None,
-                  behavior: str = "velocity") -> Path:
+                  behavior: str = "velocity", fade: tuple[float, float] | None = None) -> Path:
     """A run-like bundle on the shipped base policy: a random StandardSAE 30 -> d_sae and a
     random steering policy whose edits and observation norm are far from trivial, for
     ``behavior`` (its head size from clae_sdk/export/limits.py).
@@ -112,18 +115,21 @@ def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
     at the identity edit and moves gently around it (drones fly like the base policy, so a
     closed-loop episode has no contacts to amplify float differences).
     ``action_repeat``: recorded in steer_config.json (absent: the default, 1).
+    ``fade``: the edit's fade near cylinders ``(near, far)``, recorded likewise (absent:
+    none).
     ``sae_from``: the record's ``sae`` path (relative to steer/); the SAE is written there
     if it is ``../sae`` or missing, else it must exist already (a sibling run's)."""
     with torch.random.fork_rng():  # module initialisers draw from the global generator
         torch.manual_seed(seed)
         return _write_random_bundle(root, edit, head, splice, latents, d_sae, seed,
-                                    near_identity, action_repeat, sae_from, behavior)
+                                    near_identity, action_repeat, sae_from, behavior, fade)
 
 
 def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
                          latents: tuple[int, ...], d_sae: int, seed: int,
                          near_identity: bool, action_repeat: int | None,
-                         sae_from: str | None, behavior: str) -> Path:
+                         sae_from: str | None, behavior: str,
+                         fade: tuple[float, float] | None) -> Path:
     from clae_sdk.plugins import get
     from clae_sdk.sae import StandardSAE, StandardSAEConfig
     from clae_sdk.sae.io import save_sae
@@ -169,5 +175,7 @@ def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
               "obs_dim": obs_dim, "head_dim": head_dim, "num_params": form.num_params(k)}
     if action_repeat is not None:
         record["action_repeat"] = action_repeat
+    if fade is not None:
+        record["fade"] = list(fade)
     (root / "steer" / "steer_config.json").write_text(json.dumps(record, indent=2))
     return root

@@ -49,7 +49,7 @@ def torch_loop(bundle, sim: Simulator, seed: int):
     behavior = get("behaviors", bundle.steer.behavior)
     method = ClosedLoopMethod("clae", bundle.steer.actor, bundle.policy, POINT,
                               edit_form(bundle), edit_target(bundle), behavior,
-                              action_repeat=bundle.steer.action_repeat)
+                              action_repeat=bundle.steer.action_repeat, fade=bundle.steer.fade)
     context = reset_behavior(behavior, sim.state, sim.world, behavior_generator(seed))
     method.start(sim, behavior, context)
     return method, behavior, context

@@ -16,6 +16,7 @@ from fw_bundles import random_bundle
 from clae_sdk.cli import main
 from clae_sdk.errors import ClaeError
 from clae_sdk.export import HEADER_NAME, export_firmware, load_bundle
+from clae_sdk.export.c_arrays import c_float
 from clae_sdk.export.host import FIRMWARE
 from clae_sdk.export.limits import LIMITS
 from clae_sdk.policies.checkpoint import SHIPPED_DIR
@@ -272,6 +273,17 @@ def test_refuses_a_bad_action_repeat(tmp_path, value):
     bundle = random_bundle(tmp_path / "b")
     _edit_json(bundle / "steer" / "steer_config.json", action_repeat=value)
     _refused(bundle, "steer_config.json", "'action_repeat'", "integer from 1")
+
+
+def test_the_fade_is_exported_and_a_bad_one_refused(tmp_path):
+    plain = export_firmware(random_bundle(tmp_path / "a"), tmp_path / "a_out")
+    assert ".fade_near = 0.0f," in plain.path.read_text()
+    bundle = random_bundle(tmp_path / "b", fade=(0.25, 0.6))
+    header = export_firmware(bundle, tmp_path / "out").path.read_text()
+    assert ".fade_near = 0.25f," in header and f".fade_far = {c_float(0.6)}," in header
+    for value in ([0.6, 0.25], [0.25], "0.6"):
+        _edit_json(bundle / "steer" / "steer_config.json", fade=value)
+        _refused(bundle, "steer_config.json", "fade")
 
 
 def test_error_preserving_sae_is_not_bound_by_the_latent_limit(tmp_path):

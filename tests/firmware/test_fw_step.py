@@ -39,9 +39,10 @@ def test_unsteered_step_is_the_base_policy(compiled):
 
 def test_steered_step_follows_the_closed_loop_method(steering):
     """Step by step against ClosedLoopMethod: the actor runs on the same ticks (every
-    action_repeat-th step) on the same observation, its params are held in between. In
-    the bundle's behavior's scenario: the head from the neighbour table with groups
-    (formation, square_to_square) or from the world's cameras (stealth, cameras)."""
+    action_repeat-th step) on the same observation, its params are held in between, and
+    faded near cylinders if the bundle's run was. In the bundle's behavior's scenario: the
+    head from the neighbour table with groups (formation, square_to_square) or from the
+    world's cameras (stealth, cameras)."""
     bundle = steering.bundle
     sim = bundle_sim(bundle, seed=3)
     method, behavior, context = torch_loop(bundle, sim, seed=3)
@@ -50,6 +51,7 @@ def test_steered_step_follows_the_closed_loop_method(steering):
     repeat = bundle.steer.action_repeat
     assert steering.core.dims["action_repeat"] == repeat
     errors = defaultdict(float)
+    faded = 0  # robot-steps flown with a partly or wholly faded edit
     for tick in range(STEPS):
         state, obs = sim.state, sim.obs
         v_ref = reference_velocity(behavior, state, context)
@@ -66,9 +68,13 @@ def test_steered_step_follows_the_closed_loop_method(steering):
         for name, c, t in pairs:
             errors[name] = max(errors[name], max_err(c, t))
         assert (out["neighbors"] == 2).all()
+        if bundle.steer.fade is not None:
+            faded += int((bundle.steer.fade.weight(obs) < 1).sum())
         sim.step(actions)
     print(f"\n{steering.name}: {dict(errors)} over {STEPS} steps x 8 robots, actor every "
-          f"{repeat}")
+          f"{repeat}; {faded} robot-steps faded")
+    if bundle.steer.fade is not None:  # the fade is flown, not just recorded
+        assert faded > STEPS
     assert errors.pop("params") < PARAMS_TOL
     assert errors.pop("thrusts") < THRUSTS_TOL
     assert max(errors.values()) < TOL

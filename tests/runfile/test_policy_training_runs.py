@@ -82,6 +82,7 @@ def test_fine_tune_without_a_trained_policy_says_what_it_needs():
 @pytest.mark.parametrize("field, value, needles", [
     ("head", '"beta"', ["steer.head", "'beta'", "accepted: gaussian"]),
     ("action_repeat", "10", ["steer.action_repeat", "accepted: 1"]),
+    ("fade_far", "0.5", ["steer.fade_far", "flies thrusts, not edits", "accepted: 0"]),
 ])
 def test_fine_tune_settings_are_checked_before_any_work(tmp_path, capsys, field, value,
                                                         needles):

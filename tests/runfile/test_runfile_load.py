@@ -135,6 +135,8 @@ BAD_FIELDS = [  # (section, key, TOML value), words the error must contain
     ("steer", "latents", "[1, 1]", ["steer.latents", "repeated"]),
     ("steer", "edit", '"multiplicative"', ["steer.edit", "'clae'", "accepted: affine"]),
     ("steer", "num_minibatches", "200", ["steer.total_steps", "minibatches"]),
+    ("steer", "fade_near", "0.6", ["steer.fade_near", "0.6 with fade_far 0.0",
+                                   "0 <= fade_near < fade_far"]),
     ("eval", "methods", '["nope"]',
      ["eval.methods", "'nope'", "base, sae, fixed-scalar, linear-probe, multiplicative, clae"]),
     ("eval", "methods", '["clae", "multiplicative"]', ["eval.methods", "separate"]),

@@ -14,7 +14,7 @@ from clae_sdk.sim.cameras import exposure
 from clae_sdk.sim.params import SimConfig
 from clae_stealth import motion
 from clae_stealth.cameras import GRID_STEP, zone_grid
-from clae_stealth.teacher import RouteMaps, route_maps, routed_nudge
+from clae_stealth.teacher import CYLINDER_CLEARANCE, RouteMaps, route_maps, routed_nudge
 from clae_stealth.terms import MarginPenalty, ZonePenalty
 
 ROUTE_AREA = (SimConfig.room_low[:2], SimConfig.room_high[:2])  # xy the route maps cover
@@ -43,6 +43,8 @@ class StealthConfig:
     """that extra cost falls to nothing this far (m) outside a zone"""
     teacher_speed: float = 1.5
     """the teacher's top speed (m/s; the expert the base policy imitates: 1)"""
+    teacher_clearance: float = CYLINDER_CLEARANCE
+    """the teacher's routes count a cylinder as a zone from this far (m) outside its surface"""
 
 
 @dataclass
@@ -121,7 +123,8 @@ class StealthBehavior(Behavior):
                                         *ROUTE_AREA, penalty=self.config.teacher_penalty,
                                         margin=self.config.teacher_margin,
                                         obstacles=state.obstacles,
-                                        obstacle_radius=state.obstacle_radius)
+                                        obstacle_radius=state.obstacle_radius,
+                                        clearance=self.config.teacher_clearance)
         nudge = routed_nudge(context.routes, state.pos, obs, self.pilot)
         return self.pilot.track(obs, self.pilot.desired_velocity(obs, nudge))
 

@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.sim.cameras import zone_distance
 
-CYLINDER_CLEARANCE = 0.2  # m outside a cylinder's surface from where it counts as a zone
+CYLINDER_CLEARANCE = 0.2  # m outside a cylinder's surface from where it counts as a zone (default)
 GOAL_FADE = 0.3  # m from the goal where the route gives way to the straight attraction
 # 16-connected moves (the 8 neighbours and the knight's moves): a path's heading is off
 # the straight line by at most 13 degrees, its length by at most 2.7 %
@@ -64,12 +64,11 @@ class RouteMaps:
 def route_maps(cameras: torch.Tensor, radius: float, goals: torch.Tensor,
                low: tuple[float, float], high: tuple[float, float], step: float = 0.1,
                penalty: float = 1.0, margin: float = 0.25,
-               obstacles: torch.Tensor | None = None, obstacle_radius: float = 0.0
-               ) -> RouteMaps:
+               obstacles: torch.Tensor | None = None, obstacle_radius: float = 0.0,
+               clearance: float = CYLINDER_CLEARANCE) -> RouteMaps:
     """The route maps (module doc) of every robot's goal ``goals`` [E, N, >=2] under its
     env's ``cameras`` [E, C, 4] and, when given, cylinders ``obstacles`` [E, O, 2] (counted
-    as zones from ``CYLINDER_CLEARANCE`` outside their surface): one map per distinct
-    (env, goal)."""
+    as zones from ``clearance`` outside their surface): one map per distinct (env, goal)."""
     e, n = goals.shape[:2]
     world = cameras.reshape(e, -1)
     if obstacles is not None:
@@ -87,7 +86,7 @@ def route_maps(cameras: torch.Tensor, radius: float, goals: torch.Tensor,
     if obstacles is not None:
         axes = unique[:, 4 * c:-2].reshape(m, 1, 1, -1, 2)
         surface = (points.unsqueeze(-2) - axes).norm(dim=-1).amin(-1) - obstacle_radius
-        d = torch.minimum(d, surface - CYLINDER_CLEARANCE)
+        d = torch.minimum(d, surface - clearance)
     cost = 1 + penalty * (1 - d / margin).clamp(0, 1)  # [M, X, Y] per metre
     values = _cost_to_go(cost, unique[:, -2:], xs[0], ys[0], step)
     return RouteMaps(values, index.reshape(e, n), (float(xs[0]), float(ys[0])), step)

@@ -18,10 +18,10 @@ AWAY = torch.tensor([[[0.0, 9.0, 0.0, 1.0]]])  # a camera outside the room, faci
 BETWEEN = torch.tensor([[[0.0, -2.0, 0.0, 1.0]]])
 
 
-def _maps(cameras, goal, penalty=1.0, margin=0.25, obstacles=None):
+def _maps(cameras, goal, penalty=1.0, margin=0.25, obstacles=None, clearance=0.2):
     goals = torch.tensor([[goal + [1.0]]])
     return route_maps(cameras, 2.5, goals, *ROOM, penalty=penalty, margin=margin,
-                      obstacles=obstacles, obstacle_radius=0.3)
+                      obstacles=obstacles, obstacle_radius=0.3, clearance=clearance)
 
 
 def test_with_no_zone_in_the_way_the_cost_to_go_is_the_distance_and_points_at_the_goal():
@@ -55,6 +55,19 @@ def test_a_cylinder_in_the_way_is_flown_round():
     assert float(clear.direction(at)[0, 0, 0]) > 0.99
     assert float(blocked.sample(at)) > float(clear.sample(at))
     assert float(blocked.direction(at)[0, 0, 1]) < -0.3  # round the side it is on
+
+
+def test_a_wider_clearance_keeps_the_route_further_from_a_cylinder():
+    cylinder = torch.tensor([[[0.0, 0.0]]])
+    near, wide = (_maps(AWAY, [2.0, 0.0], obstacles=cylinder, clearance=c) for c in (0.2, 0.45))
+    at = torch.tensor([[[0.0, 0.9]]])  # 0.6 m from the surface; the straight way passes 0.52
+    straight = math.hypot(2.0, 0.9)
+    # 0.2 m: the way is 0.32 m from the clearance, past the 0.25 m margin, so it is free
+    assert abs(float(near.sample(at)) - straight) < 0.03 * straight  # measured 2.21 of 2.19
+    # 0.45 m: the start and the way are inside the margin's ramp, which costs (2.35)
+    assert float(wide.sample(at)) > straight + 0.1
+    # the way heads toward the goal (y -0.23) at 0.2 m, away from the cylinder (+0.58) at 0.45
+    assert float(near.direction(at)[0, 0, 1]) < 0 < 0.3 < float(wide.direction(at)[0, 0, 1])
 
 
 def test_the_nudge_leaves_a_free_straight_way_alone_and_is_zero_near_the_goal():
