@@ -74,7 +74,12 @@ def test_steering_actions(steering, recording):
     obs = steering_obs(bundle, recording, selected)
     with torch.no_grad():
         params = bundle.steer.actor.act(obs, deterministic=True)
-    error = max_err(steering.core.steer(obs.numpy()), params)
-    print(f"\n{steering.name}: steering params {error:.3g}, spread {params.std(0).min():.3g}")
+    # compared in the action box's unit coordinates: a head's output in (0, 1) is scaled by
+    # the box's width (up to 9.5 for a gain), and so is its float32 rounding
+    low, high = bundle.steer.actor.head.low, bundle.steer.actor.head.high
+    c_params = torch.from_numpy(steering.core.steer(obs.numpy()))
+    error = max_err((c_params - low) / (high - low), (params - low) / (high - low))
+    print(f"\n{steering.name}: steering params (unit box) {error:.3g}, spread "
+          f"{params.std(0).min():.3g}")
     assert len(obs) == N
     assert error < TOL

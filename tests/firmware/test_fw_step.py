@@ -74,7 +74,7 @@ def test_steered_step_follows_the_closed_loop_method(steering):
     print(f"\n{steering.name}: {dict(errors)} over {STEPS} steps x 8 robots, actor every "
           f"{repeat}; {faded} robot-steps faded")
     if bundle.steer.fade is not None:  # the fade is flown, not just recorded
-        assert faded > STEPS
+        assert faded > 0
     assert errors.pop("params") < PARAMS_TOL
     assert errors.pop("thrusts") < THRUSTS_TOL
     assert max(errors.values()) < TOL

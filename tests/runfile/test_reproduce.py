@@ -26,21 +26,24 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     first = configs[0]
     # every behavior edits 16 latents (docs/results.md)
     assert (first.sae.d_sae, first.probe.k) == (120, 16)
-    # warm starts, then one PPO update: velocity 6 episodes in 0.3 s windows, stealth 4 in
-    # 0.5 s windows from six seeds, formation 4 in 0.3 s windows from three seeds, the best
-    # kept
-    budget = {"velocity": (6, 3, 8192, 1), "stealth": (4, 5, 8192, 6),
+    # warm starts, then one PPO update: velocity 6 episodes in 0.3 s windows, formation 4
+    # in 0.3 s windows from three seeds, the best kept; stealth distils its teacher for 16
+    # episodes instead, from two seeds, its edit faded near cylinders
+    budget = {"velocity": (6, 3, 8192, 1), "stealth": (0, 5, 8192, 2),
               "formation": (4, 3, 8192, 3)}[behavior]
     steer = first.steer
     assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps,
             steer.candidates) == budget
+    distilled = {"velocity": 4, "formation": 0, "stealth": 16}[behavior]
+    assert steer.distill_episodes == distilled
+    assert (steer.fade_near, steer.fade_far) == ((0.2, 0.5) if behavior == "stealth" else (0, 0))
     assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
     trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
-    assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates)
-                for c in trained}) == 1
+    assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates,
+                 c.steer.distill_episodes, c.steer.fade_far) for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
     assert not any(tmp_path.iterdir())

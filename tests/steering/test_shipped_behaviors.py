@@ -9,6 +9,7 @@ from clae_sdk.cli import main
 from clae_sdk.shipping import shipped_run, shipped_steer_run
 from clae_sdk.steering.candidates import SELECTION_FILE
 from clae_sdk.steering.evaluate import resolve_behavior
+from clae_sdk.steering.fade import EditFade
 from clae_sdk.steering.method_specs import MethodSpec, evaluate_spec, spec_from_run
 from clae_sdk.steering.sweep import SR_TOLERANCE, SWEEP_SEED, choose
 
@@ -26,10 +27,10 @@ def test_the_formation_artifacts_ship():
 @pytest.mark.parametrize("behavior", ["formation", "stealth"])
 def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
     """Formation keeps the best of three seeds inside the base's CF / SR limits on the
-    sweep worlds, stealth the one of six nearest them (docs/results.md)."""
+    sweep worlds, stealth the one of two nearest them (docs/results.md)."""
     steer = shipped_steer_run(behavior, method)
     selection = json.loads((steer / SELECTION_FILE).read_text())
-    seeds = {"formation": 3, "stealth": 6}[behavior]
+    seeds = {"formation": 3, "stealth": 2}[behavior]
     assert [row["seed"] for row in selection["rows"]] == [float(s) for s in range(seeds)]
     assert (selection["seed"], selection["episodes"]) == (SWEEP_SEED, 200)
     base = selection["base"]
@@ -47,6 +48,8 @@ def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
 def test_a_shipped_steering_policy_edits_the_base_policy(behavior):
     spec = spec_from_run(MethodSpec("clae"), shipped_steer_run(behavior, "clae"), behavior)
     assert spec.splice == "error_preserving" and spec.action_repeat == 10
+    # stealth fades its edit out near cylinders (docs/results.md, Table (c))
+    assert spec.fade == (EditFade(0.2, 0.5) if behavior == "stealth" else None)
     item = resolve_behavior(behavior)
     steered = evaluate_spec(spec, item, **SHORT)
     base = evaluate_spec(MethodSpec("base"), item, **SHORT)
