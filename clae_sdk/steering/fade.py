@@ -4,9 +4,9 @@ With an :class:`EditFade` ``(near, far)`` a robot flies the edit
 ``identity + w (p - identity)`` in place of its steering policy's ``p``, with
 ``w = clamp((d - near) / (far - near), 0, 1)`` and ``d`` the observation's obstacle SDF at
 the robot (metres to the nearest cylinder's surface, the value the frozen policy reads):
-the whole edit from ``far`` out, none within ``near``. The steering env flies and trains
-through it (:class:`~clae_sdk.steering.env.SteeringObservation`), and so does the
-evaluation of the trained policy and the firmware.
+the whole edit from ``far`` out, none within ``near``. The steering env flies through it
+(:class:`~clae_sdk.steering.env.SteeringObservation`), and so do the evaluation of the
+trained policy and the firmware; the distillation fits its teacher without it.
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ class EditFade:
 
     @classmethod
     def from_settings(cls, near: float, far: float) -> EditFade | None:
-        """The fade of the run settings ``fade_near`` / ``fade_far``; ``None`` when
-        ``far`` is 0 (no fade)."""
+        """The fade of the run settings ``fade_near`` / ``fade_far``; ``None`` when both
+        are 0 (no fade)."""
         return None if far == 0 and near == 0 else cls(near, far)
 
     def weight(self, obs: torch.Tensor) -> torch.Tensor:

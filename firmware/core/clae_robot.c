@@ -56,8 +56,8 @@ static const float *faded_params(const clae_steer_model_t *s, const clae_robot_t
   if (s->fade_near == 0.0f && s->fade_far == 0.0f) {
     return r->held;
   }
-  const float weight =
-      clae_clampf((obs[CLAE_SDF_CENTER] - s->fade_near) / (s->fade_far - s->fade_near), 0.0f, 1.0f);
+  const float ramp = (obs[CLAE_SDF_CENTER] - s->fade_near) / (s->fade_far - s->fade_near);
+  const float weight = clae_clampf(ramp, 0.0f, 1.0f);
   for (int i = 0; i < s->num_params; ++i) {
     faded[i] = s->identity[i] + weight * (r->held[i] - s->identity[i]);
   }
