@@ -146,6 +146,7 @@ def _steer(out: _Writer, bundle: FirmwareBundle) -> str:
     form = get("edit_forms", steer.edit)
     low, high = form.bounds(k)
     behavior, head_dim = BEHAVIORS[steer.behavior]
+    fade = (steer.fade.near, steer.fade.far) if steer.fade else (0.0, 0.0)  # (0, 0): none
     head = actor.head.logits if steer.actor.head_name == "beta" else actor.head.mean
     out.parts.append(index_array("clae_w_latents", steer.latents))
     fields = {
@@ -154,8 +155,7 @@ def _steer(out: _Writer, bundle: FirmwareBundle) -> str:
         "head_dim": str(head_dim), "num_latents": str(k),
         "num_params": str(form.num_params(k)), "obs_dim": str(actor.obs_dim),
         "action_repeat": str(steer.action_repeat),
-        "fade_near": c_float(steer.fade.near if steer.fade else 0.0),
-        "fade_far": c_float(steer.fade.far if steer.fade else 0.0),
+        "fade_near": c_float(fade[0]), "fade_far": c_float(fade[1]),
         "latents": "clae_w_latents",
         "edit_low": out.floats("edit_low", low), "edit_high": out.floats("edit_high", high),
         "identity": out.floats("identity", form.identity(k)),

@@ -11,9 +11,13 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from clae_sdk.errors import ClaeError, RunFileError
 from clae_sdk.runfile.config import RunConfig, pick
+
+if TYPE_CHECKING:
+    from clae_sdk.steering.fade import EditFade
 
 
 def _fail(cfg: RunConfig, key: str, message: str) -> RunFileError:
@@ -100,10 +104,7 @@ def _check_training(cfg: RunConfig, method: str) -> None:
         if cfg.steer.edit != want:
             raise _fail(cfg, "steer.edit", f"{cfg.steer.edit!r} is trained, but eval method "
                         f"{method!r} evaluates the {want!r} edit form; accepted: {want}")
-        near, far = cfg.steer.fade_near, cfg.steer.fade_far
-        if (near, far) != (0, 0) and not 0 <= near < far:
-            raise _fail(cfg, "steer.fade_near", f"{near} with fade_far {far}; accepted: "
-                        "0 <= fade_near < fade_far (m), or both 0 (no fade)")
+        _check_fade(cfg)
         return
     if cfg.steer.head != "gaussian":
         raise _fail(cfg, "steer.head", f"{cfg.steer.head!r}, but {method} trains a Gaussian "
@@ -111,9 +112,21 @@ def _check_training(cfg: RunConfig, method: str) -> None:
     if cfg.steer.action_repeat != 1:
         raise _fail(cfg, "steer.action_repeat", f"{cfg.steer.action_repeat}, but {method} "
                     "trains a policy that acts at every simulator step; accepted: 1")
-    if cfg.steer.fade_far != 0 or cfg.steer.fade_near != 0:
+    if _check_fade(cfg) is not None:
         raise _fail(cfg, "steer.fade_far", f"{cfg.steer.fade_far}, but {method} flies "
                     "thrusts, not edits, and has none to fade; accepted: 0")
+
+
+def _check_fade(cfg: RunConfig) -> EditFade | None:
+    """The run's edit fade (``EditFade.from_settings``), a bad pair failing on its field."""
+    from clae_sdk.steering.fade import EditFade
+
+    near, far = cfg.steer.fade_near, cfg.steer.fade_far
+    try:
+        return EditFade.from_settings(near, far)
+    except ClaeError:
+        raise _fail(cfg, "steer.fade_near", f"{near} with fade_far {far}; accepted: "
+                    "0 <= fade_near < fade_far (m), or both 0 (no fade)") from None
 
 
 def _check_ppo(cfg: RunConfig) -> None:

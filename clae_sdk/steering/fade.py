@@ -12,6 +12,8 @@ trained policy and the firmware; the distillation fits its teacher without it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -53,7 +55,7 @@ def fade_record(fade: EditFade | None) -> dict[str, list[float]]:
     return {} if fade is None else {"fade": [fade.near, fade.far]}
 
 
-def fade_from_record(record: dict, path: object) -> EditFade | None:
+def fade_from_record(record: dict[str, Any], path: str | Path) -> EditFade | None:
     """The fade a ``steer_config.json`` (at ``path``, for errors) records, if any."""
     value = record.get("fade")
     if value is None:
@@ -62,7 +64,7 @@ def fade_from_record(record: dict, path: object) -> EditFade | None:
     if (not isinstance(value, list) or len(value) != 2
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
         raise ClaeError(accepted)
-    near, far = float(value[0]), float(value[1])
-    if not 0 <= near < far:
-        raise ClaeError(accepted)
-    return EditFade(near, far)
+    try:
+        return EditFade(float(value[0]), float(value[1]))
+    except ClaeError:
+        raise ClaeError(accepted) from None

@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.sim.cameras import zone_distance
 
-CYLINDER_CLEARANCE = 0.2  # m outside a cylinder's surface from where it counts as a zone (default)
+CYLINDER_CLEARANCE = 0.2  # default m outside a cylinder's surface where it counts as a zone
 GOAL_FADE = 0.3  # m from the goal where the route gives way to the straight attraction
 # 16-connected moves (the 8 neighbours and the knight's moves): a path's heading is off
 # the straight line by at most 13 degrees, its length by at most 2.7 %
