@@ -18,7 +18,7 @@ from clae_formation.geometry import (
 from clae_formation.teacher import formation_nudge
 from clae_formation.terms import FormationShape, combine_shape
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
-from clae_sdk.policies.expert import ExpertPilot
+from clae_sdk.policies.expert import ExpertConfig, ExpertPilot
 
 TEAMMATES = 3  # phi_1..3: every teammate of a 4-robot group, nearest first
 TEAMMATE_FEATURES = 5  # xy distance, relative xy position, relative xy velocity
@@ -43,6 +43,8 @@ class FormationConfig:
     """at most this fast (m/s; the expert's goal attraction reaches 1 m/s)"""
     teacher_fade: float = 1.0
     """how far the nudge fades near a cylinder and the goal (1: to nothing, 0: not at all)"""
+    teacher_max_speed: float = 1.0
+    """the teacher's speed cap (m/s; the expert's, which the base policy imitates, is 1)"""
 
 
 @dataclass
@@ -74,7 +76,15 @@ class FormationBehavior(Behavior):
         self.config = config or FormationConfig()
         self.shape = FormationShape()
         self.goal = GoalShare()
-        self.pilot = ExpertPilot()
+        self._pilot: ExpertPilot | None = None
+
+    @property
+    def pilot(self) -> ExpertPilot:
+        """The teacher's pilot: the expert with the speed cap ``config.teacher_max_speed``
+        (rebuilt when a run's ``[steer]`` replaces the config)."""
+        if self._pilot is None or self._pilot.cfg.max_speed != self.config.teacher_max_speed:
+            self._pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_max_speed))
+        return self._pilot
 
     def reset(self, state: Any, world: Any) -> FormationContext:
         """The world's groups (every scenario of this behavior has them)."""
@@ -106,12 +116,11 @@ class FormationBehavior(Behavior):
         """[E, N, 4] the thrusts of the expert pilot (the one the base policy imitates)
         flying its field nudged toward the squares (:mod:`clae_formation.teacher`): the
         teacher of the steering policy's distillation (:mod:`clae_sdk.steering.distill`)."""
-        self.pilot.to(obs.device)
-        cfg = self.config
+        pilot, cfg = self.pilot.to(obs.device), self.config
         nudge = formation_nudge(state, obs, context.groups, context.side, cfg.teacher_gain,
-                                cfg.teacher_velocity_gain, self.pilot, cfg.teacher_max_nudge,
+                                cfg.teacher_velocity_gain, pilot, cfg.teacher_max_nudge,
                                 cfg.teacher_fade)
-        return self.pilot.track(obs, self.pilot.desired_velocity(obs, nudge))
+        return pilot.track(obs, pilot.desired_velocity(obs, nudge))
 
     def record_columns(self, state: Any, context: FormationContext) -> dict[str, torch.Tensor]:
         """Per robot: its group's square error, its neighbour and radial errors, the

@@ -5,10 +5,11 @@ import math
 from types import SimpleNamespace
 
 import torch
-from clae_formation import FormationBehavior
+from clae_formation import FormationBehavior, FormationConfig
 from clae_formation.teacher import GOAL_FADE, formation_nudge
 
 from clae_sdk.policies.expert import ExpertPilot
+from clae_sdk.runfile.task_weights import with_task_weights
 from clae_sdk.sim.core import Simulator
 
 GROUPS = torch.tensor([0, 0, 0, 0])
@@ -88,3 +89,27 @@ def test_the_teacher_flies_the_expert_field_with_the_nudge():
     taught = behavior.teacher_thrusts(sim.state, obs, context)
     assert torch.allclose(taught, pilot.track(obs, pilot.desired_velocity(obs, nudge)))
     assert not torch.allclose(taught, pilot(obs), atol=1e-3)
+
+
+def test_the_teachers_speed_cap_lets_a_lagging_robot_catch_up():
+    behind = SQUARE.clone()
+    behind[0, 0] -= 0.3  # robot 0 0.3 m behind its corner; every goal 5 m ahead along x
+    state = SimpleNamespace(pos=behind[None], vel=torch.zeros(1, 4, 3),
+                            goals=behind[None] + torch.tensor([5.0, 0.0, 0.0]))
+    obs = torch.zeros(1, 4, 40)
+    obs[..., 0:3] = state.pos - state.goals
+    obs[..., 18] = 1.0  # flying at 1 m, above the floor guard
+    obs[..., 31:40] = 2.0  # no cylinder near
+    speed = {}
+    for cap in (1.0, 1.3):
+        # as a run's [steer] sets it: a copy of the behavior with its config replaced
+        stiff = FormationBehavior(FormationConfig(teacher_gain=4.0, teacher_max_nudge=1.0))
+        assert stiff.pilot.cfg.max_speed == 1.0  # the original's teacher has flown already
+        behavior = with_task_weights(stiff, {"teacher_max_speed": cap})
+        context = behavior.reset(state, SimpleNamespace(groups=GROUPS, starts=behind[None],
+                                                        goals=state.goals))
+        cfg, pilot = behavior.config, behavior.pilot
+        nudge = formation_nudge(state, obs, context.groups, 0.5, cfg.teacher_gain,
+                                cfg.teacher_velocity_gain, pilot, cfg.teacher_max_nudge)
+        speed[cap] = float(pilot.desired_velocity(obs, nudge)[0, 0].norm())
+    assert speed[1.0] <= 1.0 + 1e-5 < 1.15 < speed[1.3] <= 1.3 + 1e-5
