@@ -26,17 +26,18 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     first = configs[0]
     # every behavior edits 16 latents (docs/results.md)
     assert (first.sae.d_sae, first.probe.k) == (120, 16)
-    # warm starts, then one PPO update: velocity 6 episodes in 0.3 s windows, formation 4
-    # in 0.3 s windows from three seeds, the best kept; stealth distils its teacher for 16
-    # episodes instead, from two seeds, its edit faded near cylinders
+    # then one PPO update: velocity warm-starts 6 episodes in 0.3 s windows after a
+    # 4-episode distillation; formation and stealth distil their teachers for 16 episodes
+    # instead, from two seeds (the best kept), their edits faded near cylinders
     budget = {"velocity": (6, 3, 8192, 1), "stealth": (0, 5, 8192, 2),
-              "formation": (4, 3, 8192, 3)}[behavior]
+              "formation": (0, 5, 8192, 2)}[behavior]
     steer = first.steer
     assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps,
             steer.candidates) == budget
-    distilled = {"velocity": 4, "formation": 0, "stealth": 16}[behavior]
+    distilled = {"velocity": 4, "formation": 16, "stealth": 16}[behavior]
     assert steer.distill_episodes == distilled
-    assert (steer.fade_near, steer.fade_far) == ((0.2, 0.5) if behavior == "stealth" else (0, 0))
+    faded = (0, 0) if behavior == "velocity" else (0.2, 0.5)
+    assert (steer.fade_near, steer.fade_far) == faded
     assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
@@ -138,9 +139,25 @@ def test_ablations_reuse_the_formation_run_and_label_their_rows(tmp_path, capsys
     table = json.loads((root / "ablations" / "table_ablations.json").read_text())
     assert [r["method"] for r in table["rows"]] == [
         "clae (Beta head)", "Gaussian head", "Gaussian-tanh head", "no SAE (raw activation)",
+        "clae, distilled (Table (b))", "no SAE, distilled (Table (b)'s training)",
         "fine-tune the base policy", "from scratch"]
     raw = json.loads((root / "ablations" / "raw" / "steer" / "steer_config.json").read_text())
     assert raw["num_params"] == 60 and len(raw["latents"]) == 30  # every raw dimension
+    # Table (b)'s policy evaluated again, and the no-SAE ablation distilled as it was
+    rows = {r["method"]: r for r in table["rows"]}
+    formation = json.loads((root / "formation" / "table_b.json").read_text())
+    clae_b = next(r for r in formation["rows"] if r["method"] == "clae")
+    again = rows["clae, distilled (Table (b))"]
+    assert {k: again[k] for k in ("formation_error", "collision_free_rate")} == {
+        k: clae_b[k] for k in ("formation_error", "collision_free_rate")}
+    distilled = json.loads((root / "ablations" / "raw_distilled" / "steer" /
+                            "train_config.json").read_text())
+    shipped_way = json.loads((root / "formation" / "clae" / "steer" / "train_config.json")
+                             .read_text())
+    for key in ("distill_episodes", "distill_loss", "warm_start_episodes", "total_steps"):
+        assert distilled[key] == shipped_way[key]
+    assert json.loads((root / "ablations" / "raw_distilled" / "steer" / "steer_config.json")
+                      .read_text())["num_params"] == 60
     head = json.loads((root / "ablations" / "gaussian" / "steer" / "train_config.json")
                       .read_text())
     assert head["head"] == "gaussian"

@@ -26,18 +26,18 @@ def test_the_formation_artifacts_ship():
 @pytest.mark.parametrize("method", ["clae", "multiplicative"])
 @pytest.mark.parametrize("behavior", ["formation", "stealth"])
 def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
-    """Formation keeps the best of three seeds inside the base's CF / SR limits on the
-    sweep worlds, stealth the one of two nearest them (docs/results.md)."""
+    """Each keeps the best of two seeds: formation's CLAE one inside the base's CF / SR
+    limits on the sweep worlds, the others the one nearest them (docs/results.md)."""
     steer = shipped_steer_run(behavior, method)
     selection = json.loads((steer / SELECTION_FILE).read_text())
-    seeds = {"formation": 3, "stealth": 2}[behavior]
+    seeds = {"formation": 2, "stealth": 2}[behavior]
     assert [row["seed"] for row in selection["rows"]] == [float(s) for s in range(seeds)]
     assert (selection["seed"], selection["episodes"]) == (SWEEP_SEED, 200)
     base = selection["base"]
     assert (selection["chosen"], selection["feasible"]) == choose(
         selection["rows"], "seed", METRIC[behavior], base["collision_free_rate"],
         base_sr=base["success_rate"], sr_tolerance=SR_TOLERANCE)
-    if behavior == "formation":
+    if (behavior, method) == ("formation", "clae"):  # a seed inside the limits was found
         assert selection["feasible"]
     latents = json.loads((steer / "steer_config.json").read_text())["latents"]
     assert latents == json.loads(shipped_run(behavior, "clae").probe.read_text())["selected"]
@@ -48,8 +48,8 @@ def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
 def test_a_shipped_steering_policy_edits_the_base_policy(behavior):
     spec = spec_from_run(MethodSpec("clae"), shipped_steer_run(behavior, "clae"), behavior)
     assert spec.splice == "error_preserving" and spec.action_repeat == 10
-    # stealth fades its edit out near cylinders (docs/results.md, Table (c))
-    assert spec.fade == (EditFade(0.2, 0.5) if behavior == "stealth" else None)
+    # both fade their edits out near cylinders (docs/results.md, Tables (b) and (c))
+    assert spec.fade == EditFade(0.2, 0.5)
     item = resolve_behavior(behavior)
     steered = evaluate_spec(spec, item, **SHORT)
     base = evaluate_spec(MethodSpec("base"), item, **SHORT)
