@@ -4,14 +4,17 @@
 A behavior exposes them through its ``config`` dataclass: the fields named in its
 ``task_weights`` attribute (a tuple of names) if it has one, otherwise the numeric fields
 whose names start with ``w_`` or ``teacher_`` (velocity: ``w_track``, ``teacher_gain``).
-Changing one gives a copy of the registered behavior with a replaced ``config``; the
-registered instance is never changed.
+Changing one gives a new behavior with the replaced ``config``: rebuilt as
+``type(behavior)(config=...)`` when its constructor takes a ``config``, so whatever it
+derives from its config (a teacher's pilot, a reward term) follows, else a copy with the
+``config`` attribute replaced. The registered instance is never changed.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import typing
 from typing import Any
 
@@ -44,6 +47,9 @@ def with_task_weights(behavior: Behavior, weights: dict[str, Any]) -> Behavior:
     changed = {k: v for k, v in weights.items() if getattr(config, k, None) != v}
     if not changed:
         return behavior
+    replaced = dataclasses.replace(config, **changed)
+    if "config" in inspect.signature(type(behavior)).parameters:
+        return type(behavior)(config=replaced)
     custom = copy.copy(behavior)
-    custom.config = dataclasses.replace(config, **changed)
+    custom.config = replaced
     return custom

@@ -20,13 +20,14 @@ from clae_sdk.sim.neighbors import neighbor_block
 from clae_sdk.sim.sdf import sdf_grid
 
 SELF_DIM = 19
+NEIGHBOR_FEATURES = 6  # per neighbour: relative position and relative velocity
 SDF_DIM = 9
-SDF_CENTER = SELF_DIM + 6 * 2 + 4  # 35: the SDF at the robot's own position (2 neighbours)
+SDF_CENTER = SELF_DIM + 2 * NEIGHBOR_FEATURES + SDF_DIM // 2  # 35: the SDF at the robot
 
 
 def obs_dim(num_neighbors: int) -> int:
     """Observation length: 40 for QuadSwarm's 2 neighbours."""
-    return SELF_DIM + 6 * num_neighbors + SDF_DIM
+    return SELF_DIM + NEIGHBOR_FEATURES * num_neighbors + SDF_DIM
 
 
 def self_block(pos: torch.Tensor, vel: torch.Tensor, rot: torch.Tensor, omega: torch.Tensor,

@@ -76,15 +76,7 @@ class FormationBehavior(Behavior):
         self.config = config or FormationConfig()
         self.shape = FormationShape()
         self.goal = GoalShare()
-        self._pilot: ExpertPilot | None = None
-
-    @property
-    def pilot(self) -> ExpertPilot:
-        """The teacher's pilot: the expert with the speed cap ``config.teacher_max_speed``
-        (rebuilt when a run's ``[steer]`` replaces the config)."""
-        if self._pilot is None or self._pilot.cfg.max_speed != self.config.teacher_max_speed:
-            self._pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_max_speed))
-        return self._pilot
+        self.pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_max_speed))
 
     def reset(self, state: Any, world: Any) -> FormationContext:
         """The world's groups (every scenario of this behavior has them)."""

@@ -115,8 +115,6 @@ class StealthBehavior(Behavior):
         flying its field with the goal attraction routed round the zones
         (:mod:`clae_stealth.teacher`): the teacher of the steering policy's distillation
         (:mod:`clae_sdk.steering.distill`)."""
-        if self.pilot.cfg.max_speed != self.config.teacher_speed:  # a copy with new settings
-            self.pilot = ExpertPilot(ExpertConfig(max_speed=self.config.teacher_speed))
         self.pilot.to(obs.device)
         if context.routes is None:
             context.routes = route_maps(state.cameras, state.camera_radius, state.goals,
