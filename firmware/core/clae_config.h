@@ -23,8 +23,8 @@
 #define CLAE_MAX_FUSED (3 * CLAE_MAX_HIDDEN)
 #define CLAE_MAX_FEED_FORWARD 256 /* base policy tanh layer after the fused activation */
 #define CLAE_MAX_D_SAE 512        /* SAE latents */
-#define CLAE_MAX_LATENTS 16       /* selected latents k */
-#define CLAE_MAX_PARAMS 32        /* edit parameters P per robot */
+#define CLAE_MAX_LATENTS 32       /* selected latents k */
+#define CLAE_MAX_PARAMS 64        /* edit parameters P per robot */
 #define CLAE_MAX_HEAD_DIM 32      /* behavior head of the steering observation (formation: 25) */
 #define CLAE_MAX_STEER_OBS (CLAE_MAX_HEAD_DIM + CLAE_MAX_LATENTS + CLAE_MAX_PARAMS)
 #define CLAE_MAX_STEER_HIDDEN 128 /* steering actor width */

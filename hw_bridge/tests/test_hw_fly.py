@@ -42,7 +42,8 @@ def test_fly_8_drones_with_telemetry_in_zenoh(bridge, velocity_bundle, app_names
     drones, link, spec = _deployed(bridge, velocity_bundle, app_names)
     for server in drones:
         server.model.set_log("claeEdit.p0", 2.5)  # gain of the first latent
-        server.model.set_log(f"claeEdit.p{len(velocity_bundle.latents)}", 0.05)  # its offset
+        shown = min(len(velocity_bundle.latents), 16)  # the latents whose pair is logged
+        server.model.set_log(f"claeEdit.p{shown}", 0.05)  # the first latent's offset
         server.model.set_log("claeCtl.f0", 0.4)
     sub_session, pub_session = pair
     subscriber = TelemetrySubscriber(sub_session, "hwtest")
@@ -76,7 +77,8 @@ def test_fly_8_drones_with_telemetry_in_zenoh(bridge, velocity_bundle, app_names
     top = max((m for m in states if m.robot == 3), key=lambda m: m.payload["pos"][2])
     assert top.payload["pos"][0] == pytest.approx(1.5, abs=1e-5)
     assert top.payload["pos"][2] == pytest.approx(1.0, abs=1e-3)
-    assert top.payload["latents"] == list(velocity_bundle.latents)
+    # the app logs the gains and offsets of the first 16 latents (CLAE_APP_LOG_PARAMS 32)
+    assert top.payload["latents"] == list(velocity_bundle.latents[:16])
     assert top.payload["gains"][0] == pytest.approx(2.5)
     assert top.payload["offsets"][0] == pytest.approx(0.05)
     assert top.payload["thrusts"][0] == pytest.approx(0.4)

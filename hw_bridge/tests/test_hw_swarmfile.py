@@ -186,7 +186,8 @@ def test_upload_packets_are_what_the_app_parses() -> None:
 
 def test_weights_hash_and_edit_layout() -> None:
     """wHash is the first 4 bytes of the header's sha256, big-endian; the affine layout
-    ``[m_1..m_K, c_1..c_K]`` maps onto the 16 logged edit params."""
+    ``[m_1..m_K, c_1..c_K]`` maps onto the 16 logged edit params: the gains, then the
+    offsets, of as many latents as fit."""
     from clae_hw.bridge.bundle import load_bundle_info
 
     shipped = load_bundle_info(VELOCITY)
@@ -194,7 +195,7 @@ def test_weights_hash_and_edit_layout() -> None:
     info = BundleInfo(REPO, "00" * 32, 0, "velocity", "affine", tuple(range(8)))
     assert info.edit_layout(16) == (list(range(8)), list(range(8, 16)))
     wide = BundleInfo(REPO, "00" * 32, 0, "velocity", "affine", tuple(range(10)))
-    assert wide.edit_layout(16) == (list(range(6)), list(range(10, 16)))
+    assert wide.edit_layout(16) == (list(range(8)), list(range(8, 16)))  # 8 of 10 shown
     mult = BundleInfo(REPO, "00" * 32, 0, "velocity", "multiplicative", tuple(range(8)))
     assert mult.edit_layout(16) == (list(range(8)), [])
 

@@ -106,8 +106,8 @@ def test_refuses_an_sae_on_the_wrong_activation(tmp_path):
 def test_refuses_more_latents_than_the_core_holds(tmp_path):
     bundle = random_bundle(tmp_path / "b", d_sae=600, latents=(1, 2))
     _refused(bundle, "cfg.json", "'d_sae' is 600", "CLAE_MAX_D_SAE", "512")
-    bundle = random_bundle(tmp_path / "c", latents=tuple(range(17)))
-    _refused(bundle, "steer_config.json", "latents is 17", "CLAE_MAX_LATENTS")
+    bundle = random_bundle(tmp_path / "c", latents=tuple(range(33)))
+    _refused(bundle, "steer_config.json", "latents is 33", "CLAE_MAX_LATENTS")
 
 
 @pytest.mark.parametrize("field,value,words", [
@@ -206,21 +206,21 @@ def test_error_preserving_header_holds_only_the_selected_latents(tmp_path):
 
     bundle = shipped_layout(tmp_path / "artifacts")["layout-velocity-clae"]
     header = export_firmware(bundle, tmp_path / "out").path.read_text()
-    for macro in ("D_SAE 120", "SAE_SELECTED_ONLY 1", "SAE_ENCODED 16", "NUM_LATENTS 16",
-                  "NUM_PARAMS 32", "STEER_OBS_DIM 57", "STEER_HIDDEN 64", "ACTION_REPEAT 10"):
+    for macro in ("D_SAE 120", "SAE_SELECTED_ONLY 1", "SAE_ENCODED 32", "NUM_LATENTS 32",
+                  "NUM_PARAMS 64", "STEER_OBS_DIM 105", "STEER_HIDDEN 64", "ACTION_REPEAT 10"):
         assert f"#define CLAE_MODEL_{macro}\n" in header
     sae = load_bundle(bundle).sae
     idx = list(LAYOUT_LATENTS)
     with torch.no_grad():
         np.testing.assert_array_equal(_array(header, "clae_w_sae_enc_w"),
-                                      _blocked(sae.W_enc[:, idx].T))  # 30 x 16: 480 values
+                                      _blocked(sae.W_enc[:, idx].T))  # 30 x 32: 960 values
         np.testing.assert_array_equal(_array(header, "clae_w_sae_enc_b"), sae.b_enc[idx].numpy())
         np.testing.assert_array_equal(_array(header, "clae_w_sae_dec_w"),
-                                      _blocked(sae.W_dec[idx].T))  # 16 x 30: 512 (rows padded)
+                                      _blocked(sae.W_dec[idx].T))  # 32 x 30: 1024 (rows padded)
         np.testing.assert_array_equal(_array(header, "clae_w_sae_b_dec"), sae.b_dec.numpy())
     assert "clae_w_sae_dec_b" not in header and ".action_repeat = 10," in header
     sizes = [int(n) for n in re.findall(r"clae_w_sae_\w+\[(\d+)\]", header)]
-    assert sorted(sizes) == [16, 30, 480, 512]  # nothing of d_sae = 120 latents
+    assert sorted(sizes) == [30, 32, 960, 1024]  # nothing of d_sae = 120 latents
 
 
 def test_reconstruction_header_holds_the_whole_sae(tmp_path):

@@ -11,7 +11,7 @@
 
 #define CLAE_APP_PERIOD_MS 10          /* the core runs at 100 Hz */
 #define CLAE_APP_COMMAND_TIMEOUT 30    /* ticks (ms) a command stays valid */
-#define CLAE_APP_LOG_PARAMS 32         /* edit params logged (the first ones) */
+#define CLAE_APP_LOG_PARAMS 32         /* edit params logged (affine: gains, then offsets, of the first 16 latents) */
 #define CLAE_APP_LOG_LATENTS 16        /* selected latents logged */
 
 /* Params (group "clae"), see clae_app_params.c. */

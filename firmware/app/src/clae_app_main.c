@@ -68,8 +68,13 @@ static void publish(const clae_model_t *m, uint32_t tick) {
   }
   clae_app_put_command(&command);
   const int p = m->steer ? m->steer->num_params : 0, k = m->steer ? m->steer->num_latents : 0;
+  /* affine ([m_1..m_k, c_1..c_k]): the gains, then the offsets, of the first latents whose
+   * pair fits the log; otherwise the first params */
+  const bool affine = m->steer && m->steer->edit_form == CLAE_EDIT_AFFINE;
+  const int shown = affine ? (k < CLAE_APP_LOG_PARAMS / 2 ? k : CLAE_APP_LOG_PARAMS / 2) : p;
   for (int i = 0; i < CLAE_APP_LOG_PARAMS; ++i) {
-    clae_app_telemetry.params[i] = i < p ? output.params[i] : 0.0f;
+    const int from = affine && i >= shown ? k + i - shown : i;
+    clae_app_telemetry.params[i] = i < (affine ? 2 * shown : p) ? output.params[from] : 0.0f;
   }
   for (int i = 0; i < CLAE_APP_LOG_LATENTS; ++i) {
     clae_app_telemetry.latents[i] = i < k ? output.selected[i] : 0.0f;

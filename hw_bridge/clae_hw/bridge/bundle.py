@@ -29,13 +29,14 @@ class BundleInfo:
     latents: tuple[int, ...]    # selected latent indices, in the actor's order
 
     def edit_layout(self, logged: int) -> tuple[list[int], list[int]]:
-        """Indices into the edit params of the gains and offsets of the first latents whose
-        params are all among the ``logged`` first ones (``[m_1..m_K, c_1..c_K]`` for affine,
-        ``[m_1..m_K]`` for multiplicative: no offsets)."""
+        """Indices into the ``logged`` edit-param log variables of the gains and offsets of
+        the first latents the app logs (``firmware/app/src/clae_app_main.c``): for affine
+        (``[m_1..m_K, c_1..c_K]``) the gains, then the offsets, of the first
+        ``min(K, logged // 2)`` latents; for multiplicative the first gains, no offsets."""
         k_all = len(self.latents)
         if self.edit == "affine":
-            k = max(0, min(k_all, logged - k_all))
-            return list(range(k)), [k_all + j for j in range(k)]
+            k = min(k_all, logged // 2)
+            return list(range(k)), [k + j for j in range(k)]
         if self.edit == "multiplicative":
             return list(range(min(k_all, logged))), []
         return [], []

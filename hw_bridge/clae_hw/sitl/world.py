@@ -41,7 +41,7 @@ import torch
 
 from clae_hw.bridge.heartbeat import HEARTBEAT
 from clae_hw.commands import Command
-from clae_hw.sitl.clae_app import ClaeAppModel
+from clae_hw.sitl.clae_app import ClaeAppModel, logged_params
 from clae_sdk.sim.rotation import yaw_matrix
 
 TICK_MS = 10
@@ -226,6 +226,9 @@ class CoreDrone(ClaeAppModel):
                                 ("claeCtl.f", "actions")):
                 if name.startswith(prefix) and name[len(prefix):].isdigit():
                     values, index = out[key], int(name[len(prefix):])
+                    if key == "params":
+                        dims = self.world.core.dims
+                        values = logged_params(values, dims["k"], dims["edit_form"] == 1)
                     if index >= len(values):
                         return 0.0
                     if key == "actions":  # normalized force, as the app logs it
