@@ -4,8 +4,8 @@ Budgets (``QUICK_FLOORS``: collected steps, SAE steps, PPO agent-steps, evaluati
 sweep and candidate-selection episodes) are divided by ``QUICK_FACTOR`` = 10,000 and kept
 at least at their floor; PPO's ``total_steps`` is kept at least one batch. Sizes that a
 tiny budget cannot fill are capped (``QUICK_CAPS``: envs, rollout length, minibatches,
-epochs, batch sizes, episode lengths, warm-start episodes), so the scaled run still makes
-whole PPO batches and short episodes.
+epochs, batch sizes, episode lengths, warm-start and distillation episodes), so the scaled
+run still makes whole PPO batches and short episodes.
 Everything else (d_sae, k, the methods) is left as it is.
 """
 
@@ -24,7 +24,7 @@ QUICK_CAPS: dict[str, dict[str, float]] = {
     "collect": {"envs": 2, "episode_seconds": 1.0},
     "sae": {"batch_size": 256, "l1_warm_up_steps": 5},
     "steer": {"num_envs": 2, "num_steps": 8, "num_minibatches": 4, "update_epochs": 2,
-              "episode_seconds": 1.0, "warm_start_episodes": 1},
+              "episode_seconds": 1.0, "warm_start_episodes": 1, "distill_episodes": 1},
     "eval": {"batch": 2, "episode_seconds": 0.5},
 }
 

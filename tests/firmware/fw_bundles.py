@@ -25,11 +25,12 @@ def bundle_behavior(bundle: Path) -> str:
     return json.loads((bundle / "steer" / "steer_config.json").read_text())["behavior"]
 
 
-# the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 16
+# the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 32
 # latents of a 30 -> 120 SAE, error-preserving splice, the actor every 10 steps
-LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58, 64, 71, 77, 84, 90, 97, 105, 113)
-# 8 latents: the count the formation and stealth bundles edited before they edited 16 (the
-# shipped ones, k = 16, run as SHIPPED below)
+LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58, 64, 71, 77, 84, 90, 97, 105, 113,
+                  0, 7, 15, 26, 30, 37, 44, 55, 61, 68, 74, 81, 87, 94, 101, 118)
+# 8 latents: the count the formation and stealth bundles edited before they edited 16 and
+# 32 (the shipped ones run as SHIPPED below)
 LAYOUT_LATENTS_8 = LAYOUT_LATENTS[:8]
 LAYOUT = {  # name -> (directory under the artifacts root, random_bundle's arguments)
     "layout-velocity-clae": ("velocity/clae", {"seed": 4}),

@@ -24,27 +24,28 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     table_methods = [m for m in METHODS if m not in TRAINED_POLICIES]  # those: ablations
     assert sorted(m for c in configs for m in c.eval.methods) == sorted(table_methods)
     first = configs[0]
-    # every behavior edits 16 latents (docs/results.md)
-    assert (first.sae.d_sae, first.probe.k) == (120, 16)
-    # then one PPO update: velocity warm-starts 6 episodes in 0.3 s windows after a
-    # 4-episode distillation; formation and stealth distil their teachers for 16 episodes
-    # instead, from two seeds (the best kept), their edits faded near cylinders
-    budget = {"velocity": (6, 3, 8192, 1), "stealth": (0, 5, 8192, 2),
+    # formation and velocity edit 32 latents, stealth 16 (docs/results.md)
+    latents = {"velocity": 32, "formation": 32, "stealth": 16}[behavior]
+    assert (first.sae.d_sae, first.probe.k) == (120, latents)
+    # every behavior distils its teacher for 16 episodes on the thrusts, then one PPO
+    # update (velocity's at learning rate 0: the distilled policy ships); formation and
+    # stealth from two seeds (the best kept); every edit faded near cylinders
+    budget = {"velocity": (0, 5, 8192, 1), "stealth": (0, 5, 8192, 2),
               "formation": (0, 5, 8192, 2)}[behavior]
     steer = first.steer
     assert (steer.warm_start_episodes, steer.warm_start_window, steer.total_steps,
             steer.candidates) == budget
-    distilled = {"velocity": 4, "formation": 16, "stealth": 16}[behavior]
-    assert steer.distill_episodes == distilled
-    faded = (0, 0) if behavior == "velocity" else (0.2, 0.5)
-    assert (steer.fade_near, steer.fade_far) == faded
+    assert (steer.distill_episodes, steer.distill_loss) == (16, "thrusts")
+    assert steer.lr == (0.0 if behavior == "velocity" else 0.001)
+    assert (steer.fade_near, steer.fade_far) == (0.2, 0.5)
     assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
     trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
     assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates,
-                 c.steer.distill_episodes, c.steer.fade_far) for c in trained}) == 1
+                 c.steer.distill_episodes, c.steer.fade_far, c.steer.lr)
+                for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
     assert not any(tmp_path.iterdir())

@@ -47,10 +47,10 @@ def test_print_config_takes_the_out_option_and_quick(tmp_path, capsys):
     assert parsed["sae"]["d_sae"] == 16 and parsed["eval"]["alpha"] == 0.5
     assert parsed["eval"]["methods"] == ["base", "clae", "fixed-scalar", "linear-probe"]
     quick = tomllib.loads(print_config(capsys, _shipped("clae"), "--quick"))
-    # 8192 / 10,000, raised to one 8 x 2 x 8 batch; the warm start capped at one episode
-    assert quick["steer"]["total_steps"] == 128 and quick["steer"]["warm_start_episodes"] == 1
+    # 8192 / 10,000, raised to one 8 x 2 x 8 batch; the distillation capped at one episode
+    assert quick["steer"]["total_steps"] == 128 and quick["steer"]["distill_episodes"] == 1
     assert quick["collect"]["steps"] == 20 and quick["eval"]["episodes"] == 1
-    assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 16  # sizes kept
+    assert quick["sae"]["d_sae"] == 120 and quick["probe"]["k"] == 32  # sizes kept
 
 
 def test_set_overrides_fields_of_the_file_and_is_checked_like_it(tmp_path, capsys):

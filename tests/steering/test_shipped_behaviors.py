@@ -41,7 +41,7 @@ def test_the_shipped_policies_are_the_best_of_their_seeds(behavior, method):
         assert selection["feasible"]
     latents = json.loads((steer / "steer_config.json").read_text())["latents"]
     assert latents == json.loads(shipped_run(behavior, "clae").probe.read_text())["selected"]
-    assert len(latents) == 16
+    assert len(latents) == {"formation": 32, "stealth": 16}[behavior]  # docs/results.md
 
 
 @pytest.mark.parametrize("behavior", SHIPPED)
