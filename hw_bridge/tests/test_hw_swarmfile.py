@@ -4,6 +4,7 @@ upload packets, the weights hash."""
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -198,6 +199,25 @@ def test_weights_hash_and_edit_layout() -> None:
     assert wide.edit_layout(16) == (list(range(8)), list(range(8, 16)))  # 8 of 10 shown
     mult = BundleInfo(REPO, "00" * 32, 0, "velocity", "multiplicative", tuple(range(8)))
     assert mult.edit_layout(16) == (list(range(8)), [])
+
+
+def test_the_logged_params_hold_the_gain_offset_pairs_the_layout_reads() -> None:
+    """For a 32-latent affine edit the app's 32 logged params are the gains, then the
+    offsets, of its first 16 latents (clae_app_main.c), and edit_layout reads them so."""
+    from clae_hw.sitl.clae_app import EDIT_AFFINE, LOG_PARAMS, logged_params
+
+    header = (REPO / "firmware" / "core" / "clae_config.h").read_text()
+    assert f"#define CLAE_EDIT_AFFINE {EDIT_AFFINE}\n" in header
+    app = (REPO / "firmware" / "app" / "src" / "clae_app.h").read_text()
+    assert re.search(rf"#define CLAE_APP_LOG_PARAMS {LOG_PARAMS}\b", app)
+    params = [float(i) for i in range(64)]  # m_1..m_32 = 0..31, c_1..c_32 = 32..63
+    logged = logged_params(params, 32, affine=True)
+    gains, offsets = BundleInfo(REPO, "00" * 32, 0, "velocity", "affine",
+                                tuple(range(32))).edit_layout(len(logged))
+    assert [logged[i] for i in gains] == params[:16]
+    assert [logged[i] for i in offsets] == params[32:48]
+    assert logged_params(params[:16], 8, affine=True) == params[:16]  # everything fits
+    assert logged_params(params, 64, affine=False) == params[:32]
 
 
 def test_heartbeat_is_the_apps() -> None:

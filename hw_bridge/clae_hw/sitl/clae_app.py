@@ -25,6 +25,7 @@ from clae_hw.toc import PARAM_RONLY, PARAM_TYPE_NAMES, Toc, TocEntry
 
 MAX_OBSTACLES, MAX_CAMERAS = 32, 8
 LOG_PARAMS = 32  # CLAE_APP_LOG_PARAMS: the claeEdit.p log variables
+EDIT_AFFINE = 1  # CLAE_EDIT_AFFINE (firmware/core/clae_config.h), the model's edit_form
 WEIGHTS_HASH = ("clae", "wHash")
 
 

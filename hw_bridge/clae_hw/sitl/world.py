@@ -41,7 +41,7 @@ import torch
 
 from clae_hw.bridge.heartbeat import HEARTBEAT
 from clae_hw.commands import Command
-from clae_hw.sitl.clae_app import ClaeAppModel, logged_params
+from clae_hw.sitl.clae_app import EDIT_AFFINE, ClaeAppModel, logged_params
 from clae_sdk.sim.rotation import yaw_matrix
 
 TICK_MS = 10
@@ -228,7 +228,7 @@ class CoreDrone(ClaeAppModel):
                     values, index = out[key], int(name[len(prefix):])
                     if key == "params":
                         dims = self.world.core.dims
-                        values = logged_params(values, dims["k"], dims["edit_form"] == 1)
+                        values = logged_params(values, dims["k"], dims["edit_form"] == EDIT_AFFINE)
                     if index >= len(values):
                         return 0.0
                     if key == "actions":  # normalized force, as the app logs it
