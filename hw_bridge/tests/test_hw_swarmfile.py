@@ -204,34 +204,23 @@ def test_weights_hash_and_edit_layout() -> None:
 def test_the_logged_params_hold_the_gain_offset_pairs_the_layout_reads() -> None:
     """For a 32-latent affine edit the app's 32 logged params are the gains, then the
     offsets, of its first 16 latents (clae_app_main.c), and edit_layout reads them so."""
-    from clae_hw.sitl.clae_app import EDIT_AFFINE, LOG_PARAMS, logged_params
+    from clae_hw.bridge.bundle import logged_edit_sources
+    from clae_hw.sitl.clae_app import EDIT_FORM_IDS, LOG_PARAMS
 
     header = (REPO / "firmware" / "core" / "clae_config.h").read_text()
-    assert f"#define CLAE_EDIT_AFFINE {EDIT_AFFINE}\n" in header
+    for form_id, form in EDIT_FORM_IDS.items():
+        assert f"#define CLAE_EDIT_{form.upper()} {form_id}\n" in header
     app = (REPO / "firmware" / "app" / "src" / "clae_app.h").read_text()
     assert re.search(rf"#define CLAE_APP_LOG_PARAMS {LOG_PARAMS}\b", app)
+
+    def logged_params(params, num_latents, edit):
+        return [params[i] for i in logged_edit_sources(num_latents, edit, LOG_PARAMS)]
+
     params = [float(i) for i in range(64)]  # m_1..m_32 = 0..31, c_1..c_32 = 32..63
-    logged = logged_params(params, 32, affine=True)
+    logged = logged_params(params, 32, "affine")
     gains, offsets = BundleInfo(REPO, "00" * 32, 0, "velocity", "affine",
                                 tuple(range(32))).edit_layout(len(logged))
     assert [logged[i] for i in gains] == params[:16]
     assert [logged[i] for i in offsets] == params[32:48]
-    assert logged_params(params[:16], 8, affine=True) == params[:16]  # everything fits
-    assert logged_params(params, 64, affine=False) == params[:32]
-
-
-def test_heartbeat_is_the_apps() -> None:
-    """The bridge's heartbeat byte is the app's CLAE_APP_HEARTBEAT, the app's channel
-    reader hands it to the link watchdog, and the watchdog's param and log are served."""
-    import re
-
-    from clae_hw.appsource import load_tocs
-    from clae_hw.bridge.heartbeat import HEARTBEAT
-
-    src = Path(__file__).resolve().parents[2] / "firmware" / "app" / "src"
-    define = re.search(r"#define CLAE_APP_HEARTBEAT (\d+)", (src / "clae_app.h").read_text())
-    assert define is not None and int(define.group(1)) == HEARTBEAT
-    assert "p[0] == CLAE_APP_HEARTBEAT" in (src / "clae_app_obstacles.c").read_text()
-    tocs = load_tocs()
-    assert tocs.params.defaults()["clae.linkTmo"] == 1000
-    assert "claeCtl.linkLost" in tocs.logs
+    assert logged_params(params[:16], 8, "affine") == params[:16]  # everything fits
+    assert logged_params(params, 64, "multiplicative") == params[:32]

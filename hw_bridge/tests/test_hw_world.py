@@ -241,3 +241,16 @@ def test_hw_sim_serves_the_world_and_writes_its_swarm_file(tmp_path: Path,
     assert all(d.start[2] > 0 for d in spec.drones)
     ticks = len(WorldRecord.load(record).pos)
     assert 100 <= ticks <= 260, ticks  # about 2 s at 100 Hz
+
+
+def test_a_drone_logs_the_edit_params_as_the_app_does(core_cache: Path) -> None:
+    """The shipped formation bundle edits 32 latents (affine, 64 params): claeEdit.p0..p15
+    are the first 16 latents' gains, p16..p31 their offsets (clae_app_main.c)."""
+    world = SimWorld(FORMATION, SCENARIO, SEED, 8, load_tocs().params.defaults(),
+                     core_cache=core_cache, record=False)
+    drone = world.drones[0]
+    drone._out = {"params": [float(i) for i in range(64)], "selected": [0.0] * 32,
+                  "actions": [0.0] * 4}
+    logged = [drone.log_value(f"claeEdit.p{i}") for i in range(32)]
+    assert logged == [float(i) for i in range(16)] + [float(32 + i) for i in range(16)]
+    assert drone.log_value("claeEdit.p40") == 0.0  # past the app's 32

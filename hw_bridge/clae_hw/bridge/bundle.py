@@ -29,17 +29,25 @@ class BundleInfo:
     latents: tuple[int, ...]    # selected latent indices, in the actor's order
 
     def edit_layout(self, logged: int) -> tuple[list[int], list[int]]:
-        """Indices into the ``logged`` edit-param log variables of the gains and offsets of
-        the first latents the app logs (``firmware/app/src/clae_app_main.c``): for affine
-        (``[m_1..m_K, c_1..c_K]``) the gains, then the offsets, of the first
-        ``min(K, logged // 2)`` latents; for multiplicative the first gains, no offsets."""
-        k_all = len(self.latents)
-        if self.edit == "affine":
-            k = min(k_all, logged // 2)
-            return list(range(k)), [k + j for j in range(k)]
-        if self.edit == "multiplicative":
-            return list(range(min(k_all, logged))), []
-        return [], []
+        """Indices into the ``logged`` edit-param log variables of the gains and of the
+        offsets the app logs (:func:`logged_edit_sources`)."""
+        k = len(self.latents)
+        sources = logged_edit_sources(k, self.edit, logged)
+        return ([slot for slot, i in enumerate(sources) if i < k],
+                [slot for slot, i in enumerate(sources) if i >= k])
+
+
+def logged_edit_sources(num_latents: int, edit: str, logged: int) -> list[int]:
+    """Which edit param each of the app's ``logged`` edit-param log variables holds
+    (``firmware/app/src/clae_app_main.c``): for affine (``[m_1..m_K, c_1..c_K]``) the gains,
+    then the offsets, of the first ``min(K, logged // 2)`` latents; for multiplicative the
+    first gains; nothing for another edit form."""
+    if edit == "affine":
+        shown = min(num_latents, logged // 2)
+        return [*range(shown), *range(num_latents, num_latents + shown)]
+    if edit == "multiplicative":
+        return list(range(min(num_latents, logged)))
+    return []
 
 
 def _stamp(path: Path) -> tuple:

@@ -16,7 +16,7 @@ weights' source hash, which the firmware computes from its compiled header) the 
 from __future__ import annotations
 
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 from clae_hw.appsource import FirmwareTocs
@@ -25,20 +25,9 @@ from clae_hw.toc import PARAM_RONLY, PARAM_TYPE_NAMES, Toc, TocEntry
 
 MAX_OBSTACLES, MAX_CAMERAS = 32, 8
 LOG_PARAMS = 32  # CLAE_APP_LOG_PARAMS: the claeEdit.p log variables
-EDIT_AFFINE = 1  # CLAE_EDIT_AFFINE (firmware/core/clae_config.h), the model's edit_form
+# the core's edit_form ids (CLAE_EDIT_* in firmware/core/clae_config.h) -> the edit forms
+EDIT_FORM_IDS = {1: "affine", 2: "multiplicative"}
 WEIGHTS_HASH = ("clae", "wHash")
-
-
-def logged_params(params: Sequence[float], num_latents: int, affine: bool,
-                  logged: int = LOG_PARAMS) -> list[float]:
-    """The edit params as the app logs them (``clae_app_main.c``): for an affine edit
-    (``[m_1..m_K, c_1..c_K]``) the gains, then the offsets, of the first
-    ``min(K, logged // 2)`` latents; otherwise the first ``logged`` params."""
-    params = [float(v) for v in params]
-    if not affine:
-        return params[:logged]
-    shown = min(num_latents, logged // 2)
-    return params[:shown] + params[num_latents:num_latents + shown]
 
 
 class ClaeAppModel(HoverModel):

@@ -39,9 +39,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from clae_hw.bridge.bundle import logged_edit_sources
 from clae_hw.bridge.heartbeat import HEARTBEAT
 from clae_hw.commands import Command
-from clae_hw.sitl.clae_app import EDIT_AFFINE, ClaeAppModel, logged_params
+from clae_hw.sitl.clae_app import EDIT_FORM_IDS, LOG_PARAMS, ClaeAppModel
 from clae_sdk.sim.rotation import yaw_matrix
 
 TICK_MS = 10
@@ -226,9 +227,11 @@ class CoreDrone(ClaeAppModel):
                                 ("claeCtl.f", "actions")):
                 if name.startswith(prefix) and name[len(prefix):].isdigit():
                     values, index = out[key], int(name[len(prefix):])
-                    if key == "params":
-                        dims = self.world.core.dims
-                        values = logged_params(values, dims["k"], dims["edit_form"] == EDIT_AFFINE)
+                    if key == "params":  # the app's log layout of the edit params
+                        sources = self.world.edit_sources
+                        if index >= len(sources):
+                            return 0.0
+                        index = sources[index]
                     if index >= len(values):
                         return 0.0
                     if key == "actions":  # normalized force, as the app logs it
@@ -255,6 +258,9 @@ class SimWorld:
         self.bundle, self.scenario, self.seed = Path(bundle), scenario, seed
         self.sim = Simulator(1, num_drones, scenario, noise=False, seed=seed)
         self.core = compile_core(self.bundle, core_cache)
+        # which edit param each claeEdit.p log variable holds, as the app logs them
+        self.edit_sources = logged_edit_sources(
+            self.core.dims["k"], EDIT_FORM_IDS.get(self.core.dims["edit_form"], ""), LOG_PARAMS)
         self.core.swarm_reset(num_drones, int(params.get("clae.nbrTmo", 500)))
         self.tick = 0
         self.num_drones = num_drones
