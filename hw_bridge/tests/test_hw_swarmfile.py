@@ -224,3 +224,20 @@ def test_the_logged_params_hold_the_gain_offset_pairs_the_layout_reads() -> None
     assert [logged[i] for i in offsets] == params[32:48]
     assert logged_params(params[:16], 8, "affine") == params[:16]  # everything fits
     assert logged_params(params, 64, "multiplicative") == params[:32]
+
+
+def test_heartbeat_is_the_apps() -> None:
+    """The bridge's heartbeat byte is the app's CLAE_APP_HEARTBEAT, the app's channel
+    reader hands it to the link watchdog, and the watchdog's param and log are served."""
+    import re
+
+    from clae_hw.appsource import load_tocs
+    from clae_hw.bridge.heartbeat import HEARTBEAT
+
+    src = Path(__file__).resolve().parents[2] / "firmware" / "app" / "src"
+    define = re.search(r"#define CLAE_APP_HEARTBEAT (\d+)", (src / "clae_app.h").read_text())
+    assert define is not None and int(define.group(1)) == HEARTBEAT
+    assert "p[0] == CLAE_APP_HEARTBEAT" in (src / "clae_app_obstacles.c").read_text()
+    tocs = load_tocs()
+    assert tocs.params.defaults()["clae.linkTmo"] == 1000
+    assert "claeCtl.linkLost" in tocs.logs
