@@ -49,7 +49,7 @@ replaying its reset from the saved generator state, which is exact for behaviors
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -226,6 +226,9 @@ class BehaviorEnv:
         self.generator = behavior_generator(cfg.seed)
         self.context: Any = None
         self.tick = 0
+        self.before_sim_step: Callable[[], None] | None = None
+        """called before each simulator step of :meth:`advance` (the distillation records
+        every step an edit is held for with it); None: nothing"""
         self.params = control.initial_params(cfg.num_envs, cfg.num_drones)
         self.episode_return = torch.zeros(self.num_agents, device=self.device)
         # step's constant outputs, made once: ``info["truncated"]`` by ``done`` (read-only
@@ -270,6 +273,8 @@ class BehaviorEnv:
         params = params.reshape(e, n, self.num_params)
         reward = collisions = None
         for _ in range(self.config.action_repeat):
+            if self.before_sim_step is not None:
+                self.before_sim_step()
             self.sim.step(self.steer_step(self.sim.obs, params))
             self.tick += 1
             state = self.sim.state

@@ -113,6 +113,11 @@ class PPOConfig:
     distill_loss: DistillLoss = "edits"
     """what the distillation fits: ``edits`` (the edits fitted to the teacher) or
     ``thrusts`` (the teacher's thrusts, through the frozen policy)"""
+    distill_actor_lr: float = 1e-3
+    """Adam learning rate of the actor's regression on the distillation's data set"""
+    distill_hold: bool = False
+    """``thrusts`` loss: fit the thrusts of every simulator step the edit is held for (one
+    drawn per sample and pass), not only the decision's"""
     warm_start_episodes: int = 0
     """episodes of warm start before PPO: the deterministic action trained on the reward's
     gradient through the simulator (``warm_start.py``; 0: none)"""
@@ -245,7 +250,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
         if cfg.distill_episodes > 0:
             distill(env, model, cfg.distill_episodes, cfg.distill_iters, cfg.distill_lr,
                     cfg.distill_epochs, cfg.distill_loss, cfg.seed, cfg.norm_obs, run,
-                    progress)
+                    progress, cfg.distill_hold, cfg.distill_actor_lr)
         if cfg.warm_start_episodes > 0:
             warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
                        cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,

@@ -9,7 +9,14 @@ from steering_helpers import TargetEnv, velocity_env
 from clae_sdk.errors import ClaeError
 from clae_sdk.policies.expert import ExpertPilot
 from clae_sdk.steering import ActorCritic, PPOConfig, train_ppo
-from clae_sdk.steering.distill import DISTILL_FILE, distill, fit_edit, thrust_distance
+from clae_sdk.steering.distill import (
+    DISTILL_FILE,
+    HeldSteps,
+    _objective,
+    distill,
+    fit_edit,
+    thrust_distance,
+)
 
 
 def _teacher_distance(env, model, seed):
@@ -71,6 +78,51 @@ def test_distillation_brings_the_policy_s_thrusts_to_the_teacher_s(tmp_path, los
     assert after < 0.6 * before  # measured 0.271 -> 0.111 (thrusts)
 
 
+def test_the_held_steps_are_every_step_an_edit_flew_for_every_agent_in_order():
+    held_env, step_env = velocity_env(), velocity_env()
+    step_env.config = dataclasses.replace(step_env.config, action_repeat=1)
+    held = HeldSteps(held_env)
+    held_env.before_sim_step = held
+    edit = held_env.identity.expand(held_env.num_agents, -1).clone()
+    edit[:, len(held_env.observation.latents):] = 0.05  # an edit that moves the drones
+    held_env.reset(seed=3)
+    step_env.reset(seed=3)
+    for _ in range(2):  # two decisions: the second starts where the first's hold ended
+        held_env.step(edit)
+        obs, thrusts = held.take()
+        assert obs.shape == (16, 10, 40) and thrusts.shape == (16, 10, 4)
+        for step in range(10):  # one simulator step at a time, the same edit
+            sim = step_env.sim
+            wanted = step_env.behavior.teacher_thrusts(sim.state, sim.obs, step_env.context)
+            assert torch.equal(obs[:, step], sim.obs.reshape(16, 40))
+            assert torch.equal(thrusts[:, step], wanted.reshape(16, 4))
+            step_env.step(edit)
+    assert held.steps == []
+
+
+def test_the_hold_s_thrusts_loss_is_the_mean_over_the_held_steps():
+    env = velocity_env()
+    env.before_sim_step = held = HeldSteps(env)
+    env.reset(seed=1)
+    env.step(env.identity.expand(env.num_agents, -1))
+    obs, thrusts = held.take()
+    torch.manual_seed(0)
+    model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity,
+                        start_concentration=8.0)
+    inputs = env.observe()
+    dist = model.distribution(inputs)
+    params = dist.to_action(dist.deterministic()).detach()
+    per_step = thrust_distance(env.observation, obs.transpose(0, 1),
+                               params.expand(10, *params.shape), thrusts.transpose(0, 1))
+    objective = _objective("thrusts", env.observation, None, obs, thrusts,
+                           torch.Generator().manual_seed(0))
+    everyone = torch.arange(env.num_agents)
+    drawn = torch.stack([objective(everyone, dist).detach() for _ in range(400)])
+    held_mean = pytest.approx(float(per_step.mean()), rel=0.04)
+    assert float(drawn.mean()) == held_mean  # every held step, not only the decision's
+    assert float(per_step[0].mean()) != held_mean  # measured 0.117 against 0.133
+
+
 def test_distillation_needs_a_behavior_with_a_teacher():
     cfg = PPOConfig(total_steps=64 * 8, num_steps=8, num_minibatches=4, distill_episodes=1)
     with pytest.raises(ClaeError, match=r"teacher_thrusts\(\); TargetEnv \(no behavior\)"):
@@ -81,5 +133,11 @@ def test_distillation_needs_a_behavior_with_a_teacher():
         train_ppo(env, cfg, progress=False)
     with pytest.raises(ClaeError, match="distill_iters and distill_epochs must be >= 1"):
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)
+    with pytest.raises(ClaeError, match="distill_actor_lr > 0, got 60, 4, 0.02 and 0.0"):
+        train_ppo(velocity_env(), dataclasses.replace(cfg, distill_actor_lr=0.0),
+                  progress=False)
     with pytest.raises(ClaeError, match="distill_loss must be one of edits, thrusts, got 'x'"):
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_loss="x"), progress=False)
+    with pytest.raises(ClaeError, match='distill_hold needs steer.distill_loss = "thrusts", '
+                                        "got 'edits'"):
+        train_ppo(velocity_env(), dataclasses.replace(cfg, distill_hold=True), progress=False)
