@@ -40,26 +40,29 @@ def parse() -> argparse.Namespace:
                    help="run directory with sae/ and steer/steer_config.json "
                         "(default: the shipped velocity clae run)")
     p.add_argument("--envs", type=int, default=64)
-    p.add_argument("--repeats", type=int, nargs="+", default=[1, 10],
-                   help="action_repeat values to measure")
+    p.add_argument("--repeats", type=int, nargs="+", default=None,
+                   help="action_repeat values to measure (default: 1, 10 and the run's)")
     p.add_argument("--updates", type=int, default=6, help="PPO updates per measurement")
     p.add_argument("--threads", type=int, default=None, help="torch intra-op threads")
     p.add_argument("--no-write", action="store_true")
     return p.parse_args()
 
 
-def steering_run(run: Path | None) -> tuple[Path, list[int], str]:
-    """SAE dir, latents and splice of ``run`` (default: the shipped velocity clae run)."""
+def steering_run(run: Path | None) -> tuple[Path, list[int], str, int, int]:
+    """SAE dir, latents, splice, action_repeat and actor width of ``run`` (default: the
+    shipped velocity clae run)."""
     from clae_sdk.shipping import with_shipped
+    from clae_sdk.steering.checkpoint import load_actor
     from clae_sdk.steering.method_specs import MethodSpec, spec_from_run
 
     spec = (with_shipped(MethodSpec("clae"), "velocity") if run is None
             else spec_from_run(MethodSpec("clae"), run / "steer", "velocity"))
-    return spec.sae, list(spec.latents), spec.splice
+    return (spec.sae, list(spec.latents), spec.splice, spec.action_repeat,
+            load_actor(spec.actor).hidden)
 
 
 def measure(sae: Path, latents: list[int], splice: str, envs: int, repeat: int,
-            updates: int) -> dict[str, float]:
+            updates: int, hidden: int) -> dict[str, float]:
     """Agent-steps/s of the env alone and of PPO training, for one ``action_repeat``."""
     cfg = SteeringEnvConfig(num_envs=envs, splice=splice, action_repeat=repeat)
     env = build_steering_env(sae, latents, config=cfg)
@@ -70,7 +73,7 @@ def measure(sae: Path, latents: list[int], splice: str, envs: int, repeat: int,
     for _ in range(steps):
         env.step(low + torch.rand(env.num_agents, env.num_params) * (high - low))
     env_rate = steps * env.num_agents * repeat / (time.perf_counter() - start)
-    ppo = PPOConfig(total_steps=updates * 16 * env.num_agents, num_steps=16,
+    ppo = PPOConfig(total_steps=updates * 16 * env.num_agents, num_steps=16, hidden=hidden,
                     checkpoint_every=10**9)
     start = time.perf_counter()
     train_ppo(env, ppo, progress=False)
@@ -84,14 +87,16 @@ def main() -> None:
     args = parse()
     if args.threads:
         torch.set_num_threads(args.threads)
-    sae, latents, splice = steering_run(args.run)
+    sae, latents, splice, repeat, hidden = steering_run(args.run)
     shown = sae.resolve()
     root = Path(__file__).resolve().parents[1]
     shown = shown.relative_to(root) if shown.is_relative_to(root) else shown
-    rows = [measure(sae, latents, splice, args.envs, k, args.updates) for k in args.repeats]
+    repeats = args.repeats or sorted({1, 10, repeat})
+    rows = [measure(sae, latents, splice, args.envs, k, args.updates, hidden) for k in repeats]
     lines = [SECTION, "",
              f"Velocity behavior, {args.envs} envs x 8 robots, SAE `{shown}` ({len(latents)} "
-             f"latents, {splice} splice), torch {torch.__version__}, "
+             f"latents, {splice} splice; the run acts every {repeat} steps), a steering "
+             f"actor {hidden} units wide, torch {torch.__version__}, "
              f"{torch.get_num_threads()} thread(s), CPU. Agent-steps/s count simulator steps "
              "of one robot including the base policy, SAE and behavior; `ppo` adds the "
              "steering policy's forward passes, sampling and the PPO updates.", "",

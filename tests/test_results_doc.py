@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from clae_sdk.runfile.reproduce import shipped_behaviors
+from clae_sdk.runfile.load import read_toml
+from clae_sdk.runfile.reproduce import RUNS_DIR, shipped_behaviors
 from clae_sdk.shipping import shipped_dir
 from clae_sdk.steering.table import table_stem
 
@@ -33,4 +34,6 @@ def test_the_shipped_results_are_the_1000_episode_evaluations_of_every_method(be
     for method, run in (("clae", "clae"), ("multiplicative", "multiplicative")):
         result = json.loads((shipped_dir(behavior) / run / "eval" / f"{method}.json")
                             .read_text())
-        assert result["episodes"] == 1000 and result["config"]["action_repeat"] == 10
+        steer = read_toml(RUNS_DIR / behavior / f"{run}.toml")["steer"]
+        assert result["episodes"] == 1000
+        assert result["config"]["action_repeat"] == steer["action_repeat"] > 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import torch
@@ -26,7 +27,9 @@ def bundle_behavior(bundle: Path) -> str:
 
 
 # the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 32
-# latents of a 30 -> 120 SAE, error-preserving splice, the actor every 10 steps
+# latents of a 30 -> 120 SAE, error-preserving splice, the actor's width and the steps it
+# acts every as the velocity run file says
+VELOCITY_STEER = tomllib.loads((ARTIFACTS / "runs" / "velocity" / "clae.toml").read_text())["steer"]
 LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58, 64, 71, 77, 84, 90, 97, 105, 113,
                   0, 7, 15, 26, 30, 37, 44, 55, 61, 68, 74, 81, 87, 94, 101, 118)
 # 8 latents: the count the formation and stealth bundles edited before they edited 16 and
@@ -50,7 +53,9 @@ def shipped_layout(root: Path) -> dict[str, Path]:
     for name, (relative, args) in LAYOUT.items():  # clae first: it holds the shared SAE
         args = {"sae_from": "../sae", **args}
         paths[name] = random_bundle(root / relative, latents=LAYOUT_LATENTS,
-                                    splice="error_preserving", action_repeat=10,
+                                    splice="error_preserving",
+                                    action_repeat=VELOCITY_STEER["action_repeat"],
+                                    hidden=VELOCITY_STEER.get("hidden", 64),
                                     near_identity=True, **args)
     return paths
 
@@ -107,7 +112,8 @@ def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
                   splice: str = "reconstruction", latents: tuple[int, ...] = (9, 13, 82, 6),
                   d_sae: int = 120, seed: int = 0, near_identity: bool = False,
                   action_repeat: int | None = None, sae_from: str | None = None,
-                  behavior: str = "velocity", fade: tuple[float, float] | None = None) -> Path:
+                  behavior: str = "velocity", fade: tuple[float, float] | None = None,
+                  hidden: int = 64) -> Path:
     """A run-like bundle on the shipped base policy: a random StandardSAE 30 -> d_sae and a
     random steering policy whose edits and observation norm are far from trivial, for
     ``behavior`` (its head size from clae_sdk/export/limits.py).
@@ -117,20 +123,21 @@ def random_bundle(root: Path, *, edit: str = "affine", head: str = "beta",
     closed-loop episode has no contacts to amplify float differences).
     ``action_repeat``: recorded in steer_config.json (absent: the default, 1).
     ``fade``: the edit's fade near cylinders ``(near, far)``, recorded likewise (absent:
-    none).
+    none). ``hidden``: the steering actor's width.
     ``sae_from``: the record's ``sae`` path (relative to steer/); the SAE is written there
     if it is ``../sae`` or missing, else it must exist already (a sibling run's)."""
     with torch.random.fork_rng():  # module initialisers draw from the global generator
         torch.manual_seed(seed)
         return _write_random_bundle(root, edit, head, splice, latents, d_sae, seed,
-                                    near_identity, action_repeat, sae_from, behavior, fade)
+                                    near_identity, action_repeat, sae_from, behavior, fade,
+                                    hidden)
 
 
 def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
                          latents: tuple[int, ...], d_sae: int, seed: int,
                          near_identity: bool, action_repeat: int | None,
                          sae_from: str | None, behavior: str,
-                         fade: tuple[float, float] | None) -> Path:
+                         fade: tuple[float, float] | None, hidden: int) -> Path:
     from clae_sdk.plugins import get
     from clae_sdk.sae import StandardSAE, StandardSAEConfig
     from clae_sdk.sae.io import save_sae
@@ -156,7 +163,7 @@ def _write_random_bundle(root: Path, edit: str, head: str, splice: str,
     head_dim = BEHAVIORS[behavior][1]
     obs_dim = head_dim + k + form.num_params(k)
     start = form.identity(k) if near_identity else None
-    actor = ActorCritic(obs_dim, low, high, head, start=start)
+    actor = ActorCritic(obs_dim, low, high, head, hidden=hidden, start=start)
     with torch.no_grad():
         for p in actor.head.parameters():
             if near_identity:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from fw_bundles import VELOCITY_STEER
 from fw_reference import TOL, max_err
 from fw_rollout import CSwarm, new_sim
 
@@ -178,7 +179,7 @@ def test_non_finite_radius_ignores_every_obstacle(base):
 
 @pytest.fixture
 def repeated(compile_bundle):
-    """A bundle whose actor acts every 10 steps (the shipped velocity bundles' setting)."""
+    """A bundle whose actor acts every few steps (the shipped velocity bundles' setting)."""
     compiled = compile_bundle("layout-velocity-clae")
     compiled.core.swarm_reset(2)
     compiled.core.set_obstacles(np.array([[2.0, 0.0]]), 1, 0.3)
@@ -192,7 +193,7 @@ def _moving(core, t: int, robot: int = 0, **changes):
 def test_the_actor_acts_every_action_repeat_steps_and_its_params_are_held(repeated):
     core = repeated
     k = core.dims["action_repeat"]
-    assert k == 10
+    assert k == VELOCITY_STEER["action_repeat"] > 1
     outs = [_moving(core, t) for t in range(2 * k + 1)]
     assert [o["steered"] for o in outs] == ([1] + [0] * (k - 1)) * 2 + [1]
     for t, out in enumerate(outs):

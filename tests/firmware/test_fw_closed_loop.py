@@ -7,7 +7,8 @@ every K-th step, its params held in between); the C core does the same on its ow
 its formation teammates from the neighbour table (with the P2P group ids), its cameras
 from the world. Bundles: the shipped CLAE bundle of every behavior; for each behavior with a C
 head that has no shipped CLAE bundle yet, a random bundle of the shipped layout and shapes
-(error preserving, action_repeat 10; k = 32 for layout-velocity-clae, 8 for
+(error preserving; k = 32 and the velocity run file's action_repeat for layout-velocity-clae,
+action_repeat 10 and k = 8 for
 random-formation-errpres and random-stealth-errpres). The per-step comparison with ClosedLoopMethod
 (test_fw_step.py) covers every bundle, the shipped multiplicative ones included.
 

@@ -202,12 +202,14 @@ def _blocked(weight: torch.Tensor) -> np.ndarray:
 
 
 def test_error_preserving_header_holds_only_the_selected_latents(tmp_path):
-    from fw_bundles import LAYOUT_LATENTS, shipped_layout
+    from fw_bundles import LAYOUT_LATENTS, VELOCITY_STEER, shipped_layout
 
     bundle = shipped_layout(tmp_path / "artifacts")["layout-velocity-clae"]
     header = export_firmware(bundle, tmp_path / "out").path.read_text()
+    hidden, repeat = VELOCITY_STEER["hidden"], VELOCITY_STEER["action_repeat"]  # 96, 5
     for macro in ("D_SAE 120", "SAE_SELECTED_ONLY 1", "SAE_ENCODED 32", "NUM_LATENTS 32",
-                  "NUM_PARAMS 64", "STEER_OBS_DIM 105", "STEER_HIDDEN 64", "ACTION_REPEAT 10"):
+                  "NUM_PARAMS 64", "STEER_OBS_DIM 105", f"STEER_HIDDEN {hidden}",
+                  f"ACTION_REPEAT {repeat}"):
         assert f"#define CLAE_MODEL_{macro}\n" in header
     sae = load_bundle(bundle).sae
     idx = list(LAYOUT_LATENTS)
@@ -218,7 +220,7 @@ def test_error_preserving_header_holds_only_the_selected_latents(tmp_path):
         np.testing.assert_array_equal(_array(header, "clae_w_sae_dec_w"),
                                       _blocked(sae.W_dec[idx].T))  # 32 x 30: 1024 (rows padded)
         np.testing.assert_array_equal(_array(header, "clae_w_sae_b_dec"), sae.b_dec.numpy())
-    assert "clae_w_sae_dec_b" not in header and ".action_repeat = 10," in header
+    assert "clae_w_sae_dec_b" not in header and f".action_repeat = {repeat}," in header
     sizes = [int(n) for n in re.findall(r"clae_w_sae_\w+\[(\d+)\]", header)]
     assert sorted(sizes) == [30, 32, 960, 1024]  # nothing of d_sae = 120 latents
 
@@ -241,14 +243,15 @@ def test_shipped_bundles_are_found_at_any_depth(tmp_path):
 
 
 def test_an_sae_shared_with_a_sibling_run_is_read_from_steer_config(tmp_path):
-    from fw_bundles import shipped_layout
+    from fw_bundles import VELOCITY_STEER, shipped_layout
 
     paths = shipped_layout(tmp_path / "artifacts")
     clae, multiplicative = paths["layout-velocity-clae"], paths["layout-velocity-multiplicative"]
     assert not (multiplicative / "sae").exists()
     loaded = load_bundle(multiplicative)
     assert loaded.sae_dir.resolve() == (clae / "sae").resolve()
-    assert loaded.steer.action_repeat == 10 and loaded.steer.edit == "multiplicative"
+    assert loaded.steer.action_repeat == VELOCITY_STEER["action_repeat"] > 1
+    assert loaded.steer.edit == "multiplicative"
     result = export_firmware(multiplicative, tmp_path / "out")
     labels = [label for label, _ in result.files]
     assert "../clae/sae/cfg.json" in labels and "../clae/sae/sae_weights.safetensors" in labels

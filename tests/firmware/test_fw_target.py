@@ -3,7 +3,7 @@ Crazyflie's flags against the stub headers, fit the memory budget, use no double
 no heap; on an emulated STM32F405 the core computes what the host build computes (its
 block tanh is the scalar one bit for bit), and the cycle model (fw_cycles.py) on the
 executed instructions stays within a regression bound. The bundle has the shipped velocity
-shapes (layout-velocity-clae: k = 32 affine latents, error-preserving, the actor every 10
+shapes (layout-velocity-clae: k = 32 affine latents, error-preserving, a 96-unit actor every 5
 steps)."""
 
 from __future__ import annotations
@@ -41,9 +41,10 @@ needs_qemu = pytest.mark.skipif(not (have(ARM_GCC) and have(QEMU)), reason=(
 FLASH_BUDGET, RAM_BUDGET = 200 * 1024, 16 * 1024
 NAME_LIMIT = 26  # the firmware asserts strlen(group) + strlen(name) + 2 <= 26
 # a regression bound on the modeled amortised step (upper estimate), not the issue's target
-# of 60,000 cycles, which the model puts above it (docs/benchmarks.md): 88,264 for the
-# shapes of the k = 32 velocity bundle (73,265 with 16 latents, 66,641 with 8)
-CYCLE_BOUND = 92_000
+# of 60,000 cycles, which the model puts above it (docs/benchmarks.md): 113,014 for the
+# shapes of the k = 32 velocity bundle, its 96-unit actor acting every 5 steps (88,264
+# with a 64-unit actor every 10 steps, 73,265 with 16 latents, 66,641 with 8)
+CYCLE_BOUND = 117_000
 TARGET_BUNDLE = "layout-velocity-clae"
 
 

@@ -38,13 +38,18 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     assert (steer.distill_episodes, steer.distill_loss) == (16, "thrusts")
     assert steer.lr == (0.0 if behavior == "velocity" else 0.001)
     assert (steer.fade_near, steer.fade_far) == (0.2, 0.5)
-    assert (steer.splice, steer.action_repeat) == ("error_preserving", 10)
+    # velocity's policy acts at 20 Hz, 96 units wide, fitted over every held step for 8
+    # passes; the others' at 10 Hz, 64 wide, at the decision's step for 4
+    way = {"velocity": (5, 96, True, 8)}.get(behavior, (10, 64, False, 4))
+    assert (steer.action_repeat, steer.hidden, steer.distill_hold, steer.distill_epochs) == way
+    assert steer.splice == "error_preserving"
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
         assert cfg.steer.behavior == behavior
     trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
     assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates,
-                 c.steer.distill_episodes, c.steer.fade_far, c.steer.lr)
+                 c.steer.distill_episodes, c.steer.fade_far, c.steer.lr, c.steer.hidden,
+                 c.steer.action_repeat, c.steer.distill_hold, c.steer.distill_epochs)
                 for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"

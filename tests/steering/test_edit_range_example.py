@@ -22,8 +22,8 @@ def test_every_decision_is_recorded_and_inside_the_box(example) -> None:
                                 episode_seconds=2.0, progress=False)
     k = len(out["latents"])
     assert out["latents"][:2] == [52, 39] and out["mean"].shape == (2 * k,)
-    # 2 episodes x 8 robots x 20 decisions (2 s at 10 Hz)
-    assert out["decisions"] == 2 * 8 * 20
+    # 2 episodes x 8 robots x 40 decisions (2 s at 20 Hz, the shipped policy's rate)
+    assert out["decisions"] == 2 * 8 * 40
     assert bool((out["mean"] >= out["low"]).all() and (out["mean"] <= out["high"]).all())
     for share in (out["at_low"], out["at_high"]):
         assert bool(((share >= 0) & (share <= 1)).all())

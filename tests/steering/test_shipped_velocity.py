@@ -2,6 +2,8 @@
 
 import pytest
 
+from clae_sdk.runfile.load import read_toml
+from clae_sdk.runfile.reproduce import RUNS_DIR
 from clae_sdk.shipping import shipped_steer_run, with_shipped
 from clae_sdk.steering.method_specs import MethodSpec, build_method, evaluate_spec, spec_from_run
 
@@ -12,7 +14,8 @@ SHORT = {"episodes": 2, "seed": 1_000_003, "batch": 2, "episode_seconds": 3.0,
 @pytest.mark.parametrize("method", ["clae", "multiplicative"])
 def test_a_shipped_steering_policy_edits_the_base_policy(method, velocity):
     spec = spec_from_run(MethodSpec(method), shipped_steer_run("velocity", method), "velocity")
-    assert spec.splice == "error_preserving" and spec.action_repeat == 10
+    steer = read_toml(RUNS_DIR / "velocity" / f"{method}.toml")["steer"]
+    assert spec.splice == "error_preserving" and spec.action_repeat == steer["action_repeat"]
     assert spec.sae.resolve().parent.name == "clae"  # the relative SAE path resolved
     steered = evaluate_spec(spec, velocity, **SHORT)
     base = evaluate_spec(MethodSpec("base"), velocity, **SHORT)
