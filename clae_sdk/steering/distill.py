@@ -107,11 +107,13 @@ def fit_edit(control: Control, obs: torch.Tensor, thrusts: torch.Tensor, iters: 
 def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: float,
             epochs: int, loss: DistillLoss = "edits", seed: int = 0, norm_obs: bool = True,
             run_dir: str | Path | None = None, progress: bool = True, hold: bool = False,
-            actor_lr: float = 1e-3) -> list[dict[str, float]]:
+            actor_lr: float = 1e-3, actor_lr_end: float | None = None
+            ) -> list[dict[str, float]]:
     """Fit ``model``'s deterministic action for ``episodes`` episodes to the edits that fly
     ``env``'s behavior's teacher thrusts, by the ``loss`` ``"edits"`` or ``"thrusts"``
     (module doc; ``hold``: the thrusts over every step the edit is held for), by minibatch
-    Adam at ``actor_lr``; returns one row per episode, also written to
+    Adam at ``actor_lr`` (stepping down in equal ratios to ``actor_lr_end`` in the last
+    episode, if given); returns one row per episode, also written to
     ``run_dir/distill.csv``."""
     behavior = getattr(env, "behavior", None)
     if not hasattr(behavior, "teacher_thrusts"):
@@ -122,6 +124,9 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
     if iters < 1 or epochs < 1 or lr < 0 or actor_lr <= 0:
         raise ClaeError(f"distill_iters and distill_epochs must be >= 1, distill_lr >= 0 and "
                         f"distill_actor_lr > 0, got {iters}, {epochs}, {lr} and {actor_lr}")
+    if actor_lr_end is not None and actor_lr_end <= 0:
+        raise ClaeError(f"steer.distill_actor_lr_end must be > 0 (or left out), "
+                        f"got {actor_lr_end}")
     if loss not in LOSSES:
         raise ClaeError(f"steer.distill_loss must be one of {', '.join(LOSSES)}, got {loss!r}")
     if hold and loss != "thrusts":
@@ -144,6 +149,8 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
         with progress_bar(progress) as bar:
             task = bar.add_task(f"distill (the teacher's {loss})", total=episodes, info="")
             for episode in range(episodes):
+                optimizer.param_groups[0]["lr"] = _actor_lr(actor_lr, actor_lr_end, episode,
+                                                            episodes)
                 flown = []
                 for _ in range(decisions):
                     sim = env.sim
@@ -181,6 +188,14 @@ def distill(env: BehaviorEnv, model: PPOModel, episodes: int, iters: int, lr: fl
     if run_dir is not None:
         write_scalars(Path(run_dir) / DISTILL_FILE, rows, COLUMNS)
     return rows
+
+
+def _actor_lr(start: float, end: float | None, episode: int, episodes: int) -> float:
+    """The regression's learning rate in ``episode`` of ``episodes``: ``start`` times equal
+    ratios per episode that reach ``end`` in the last one (``start`` if ``end`` is None)."""
+    if end is None or episodes == 1:
+        return start
+    return start * (end / start) ** (episode / (episodes - 1))
 
 
 def _objective(loss: DistillLoss, control: Control, labels: torch.Tensor | None,

@@ -115,6 +115,9 @@ class PPOConfig:
     ``thrusts`` (the teacher's thrusts, through the frozen policy)"""
     distill_actor_lr: float = 1e-3
     """Adam learning rate of the actor's regression on the distillation's data set"""
+    distill_actor_lr_end: float | None = None
+    """the regression's learning rate in the distillation's last episode, reached in equal
+    ratios per episode from ``distill_actor_lr`` (None: ``distill_actor_lr`` throughout)"""
     distill_hold: bool = False
     """``thrusts`` loss: fit the thrusts of every simulator step the edit is held for (one
     drawn per sample and pass), not only the decision's"""
@@ -250,7 +253,8 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
         if cfg.distill_episodes > 0:
             distill(env, model, cfg.distill_episodes, cfg.distill_iters, cfg.distill_lr,
                     cfg.distill_epochs, cfg.distill_loss, cfg.seed, cfg.norm_obs, run,
-                    progress, cfg.distill_hold, cfg.distill_actor_lr)
+                    progress, cfg.distill_hold, cfg.distill_actor_lr,
+                    cfg.distill_actor_lr_end)
         if cfg.warm_start_episodes > 0:
             warm_start(env, model, cfg.warm_start_episodes, cfg.warm_start_window,
                        cfg.warm_start_lr, cfg.max_grad_norm, cfg.seed, cfg.norm_obs, run,

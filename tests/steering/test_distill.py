@@ -123,6 +123,24 @@ def test_the_hold_s_thrusts_loss_is_the_mean_over_the_held_steps():
     assert float(per_step[0].mean()) != held_mean  # measured 0.117 against 0.133
 
 
+def test_the_regression_s_learning_rate_steps_down_to_its_end_in_the_last_episode(
+        monkeypatch):
+    seen = []
+
+    def regress(model, optimizer, inputs, objective, epochs, generator):
+        seen.append(optimizer.param_groups[0]["lr"])
+        return 0.0
+
+    monkeypatch.setattr("clae_sdk.steering.distill._regress", regress)
+    env = velocity_env()
+    model = ActorCritic(env.obs_dim, env.action_low, env.action_high, start=env.identity)
+    for end, wanted in ((1e-5, [1e-3, 1e-4, 1e-5]), (None, [1e-3] * 3)):
+        seen.clear()
+        distill(env, model, episodes=3, iters=2, lr=0.02, epochs=1, loss="thrusts",
+                progress=False, actor_lr=1e-3, actor_lr_end=end)
+        assert seen == pytest.approx(wanted)
+
+
 def test_distillation_needs_a_behavior_with_a_teacher():
     cfg = PPOConfig(total_steps=64 * 8, num_steps=8, num_minibatches=4, distill_episodes=1)
     with pytest.raises(ClaeError, match=r"teacher_thrusts\(\); TargetEnv \(no behavior\)"):
@@ -135,6 +153,10 @@ def test_distillation_needs_a_behavior_with_a_teacher():
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_iters=0), progress=False)
     with pytest.raises(ClaeError, match="distill_actor_lr > 0, got 60, 4, 0.02 and 0.0"):
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_actor_lr=0.0),
+                  progress=False)
+    with pytest.raises(ClaeError, match=r"distill_actor_lr_end must be > 0 \(or left out\), "
+                                        "got 0.0"):
+        train_ppo(velocity_env(), dataclasses.replace(cfg, distill_actor_lr_end=0.0),
                   progress=False)
     with pytest.raises(ClaeError, match="distill_loss must be one of edits, thrusts, got 'x'"):
         train_ppo(velocity_env(), dataclasses.replace(cfg, distill_loss="x"), progress=False)
