@@ -24,6 +24,10 @@ def reproduce(
     docs: Annotated[Path | None, typer.Option(
         help="Also copy the figures (OUT/figures) here as BEHAVIOR_NAME.png, e.g. "
              "docs/images for the results page.")] = None,
+    jobs: Annotated[int | None, typer.Option(
+        help="Runs at once, each in its own process at its run file's threads (default: "
+             "the behavior's reproduce.toml 'jobs', 1 if it gives none). The results do "
+             "not depend on it.", min=1)] = None,
 ) -> None:
     """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's table
     ((a) velocity, (b) formation, (c) stealth), sharing the data, SAE and probe; prints the
@@ -39,11 +43,12 @@ def reproduce(
     suffix = "-quick" if quick else ""
     if behavior == "all":
         root = out or Path("runs") / f"reproduce{suffix}"
-        jobs = [(name, root / name) for name in shipped_behaviors()]
+        todo = [(name, root / name) for name in shipped_behaviors()]
     else:
-        jobs = [(behavior, out or Path("runs") / "reproduce" / f"{behavior}{suffix}")]
-    for name, where in jobs:
-        results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo, docs=docs)
+        todo = [(behavior, out or Path("runs") / "reproduce" / f"{behavior}{suffix}")]
+    for name, where in todo:
+        results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo, docs=docs,
+                          jobs=jobs)
         print_table(results, where / table_stem(name), manifest_title(name))
 
 

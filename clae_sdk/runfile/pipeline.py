@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import time
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from datetime import UTC, datetime
 from typing import Any
 
@@ -125,15 +125,16 @@ def run_stage(ctx: RunContext, stage: Stage, log: StageLog, echo: Echo, label: s
 
 
 def run_pipeline(cfg: RunConfig, resume: bool = False, progress: bool = True,
-                 echo: Echo = print) -> dict[str, Any]:
-    """Run every stage of ``cfg`` into ``cfg.run.out``; returns the ``metrics.json`` summary."""
+                 echo: Echo = print, only: Collection[str] | None = None) -> dict[str, Any]:
+    """Run every stage of ``cfg`` (or those named in ``only``) into ``cfg.run.out``;
+    returns the ``metrics.json`` summary."""
     from clae_sdk.device import torch_threads
     from clae_sdk.runfile.report import write_report
 
     ctx = RunContext(cfg, resume, progress)
     start_run_dir(ctx)
     log = StageLog(ctx)
-    plan = stage_plan(cfg)
+    plan = [s for s in stage_plan(cfg) if only is None or s.name in only]
     echo(f"run {cfg.run.name!r} ({cfg.source}) -> {ctx.paths.root}")
     with torch_threads(cfg.run.threads):
         for i, stage in enumerate(plan, 1):

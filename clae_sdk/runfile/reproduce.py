@@ -6,10 +6,17 @@
 name them with ``path = "../<first>/..."``. Every file is checked before the first
 stage starts. An optional ``[curves]`` table groups runs for the learning-curve figures
 (``group = ["run", ...]``, see :mod:`clae_sdk.runfile.figures`).
+
+An optional ``jobs`` (default 1) lets that many runs go at once, each in a worker process
+at its own ``run.threads``: the first run's shared stages (collect, SAE, probe) come
+first, then every run's other stages, the runs taken in order as workers come free. A
+run trains the same weights either way; only the wall clock changes.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 from clae_sdk.errors import ClaeError, RunFileError
@@ -20,6 +27,8 @@ from clae_sdk.runfile.pipeline import Echo, run_pipeline
 
 RUNS_DIR = Path(__file__).resolve().parent.parent / "artifacts" / "runs"
 MANIFEST = "reproduce.toml"
+SHARED_STAGES = ("collect", "sae", "probe")
+"""The first run's stages that the later runs reuse."""
 
 
 def shipped_behaviors() -> list[str]:
@@ -72,6 +81,15 @@ def manifest_curves(behavior: str) -> dict[str, list[str]] | None:
     return curves
 
 
+def manifest_jobs(behavior: str) -> int:
+    """How many runs ``reproduce.toml`` lets go at once (``jobs``, default 1)."""
+    manifest = RUNS_DIR / behavior / MANIFEST
+    jobs = read_toml(manifest).get("jobs", 1)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise RunFileError(str(manifest), "jobs", f"expected an integer >= 1, got {jobs!r}")
+    return jobs
+
+
 def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
     """Every shipped run of ``behavior``, checked, each into ``out/<stem>``."""
     return [load_run_config(path, out=out / path.stem, quick=quick)
@@ -79,18 +97,23 @@ def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
 
 
 def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = False,
-              progress: bool = True, echo: Echo = print, docs: Path | None = None
-              ) -> list[Path]:
-    """Run every shipped run of ``behavior``, then draw its figures into ``out/figures``
-    (copied into ``docs`` as ``<behavior>_<name>.png`` if given); the result files of all
-    their methods."""
+              progress: bool = True, echo: Echo = print, docs: Path | None = None,
+              jobs: int | None = None) -> list[Path]:
+    """Run every shipped run of ``behavior``, ``jobs`` at once (default: the manifest's),
+    then draw its figures into ``out/figures`` (copied into ``docs`` as
+    ``<behavior>_<name>.png`` if given); the result files of all their methods."""
     from clae_sdk.runfile.figures import copy_figures, reproduce_figures
 
     configs = load_runs(behavior, Path(out), quick)
-    results = []
-    for cfg in configs:
-        run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
-        results += [RunPaths(Path(cfg.run.out)).eval(m) for m in cfg.eval.methods]
+    jobs = manifest_jobs(behavior) if jobs is None else jobs
+    if jobs < 1:
+        raise ClaeError(f"jobs must be >= 1, got {jobs}")
+    if jobs == 1:
+        for cfg in configs:
+            run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
+    else:
+        run_at_once(configs, jobs, resume, progress, echo)
+    results = [RunPaths(Path(cfg.run.out)).eval(m) for cfg in configs for m in cfg.eval.methods]
     figures = reproduce_figures(behavior, configs, Path(out), progress=progress,
                                 curves=manifest_curves(behavior))
     echo(f"figures: {', '.join(str(f) for f in figures) or 'none'}")
@@ -98,3 +121,31 @@ def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = Fals
         copied = copy_figures(figures, behavior, docs)
         echo(f"copied into {docs}: {', '.join(p.name for p in copied)}")
     return results
+
+
+def run_at_once(configs: list[RunConfig], jobs: int, resume: bool, progress: bool,
+                echo: Echo) -> None:
+    """The first run's shared stages here, then every run in ``jobs`` worker processes,
+    in order (the first one resumed after its shared stages); each worker prints its lines
+    with its run's name and no progress bars."""
+    first, *rest = configs
+    run_pipeline(first, resume=resume, progress=progress, echo=echo, only=SHARED_STAGES)
+    echo(f"{len(configs)} runs, {jobs} at a time: {', '.join(c.run.name for c in configs)}")
+    with ProcessPoolExecutor(min(jobs, len(configs)), mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(_run_in_worker, first, True)]
+        futures += [pool.submit(_run_in_worker, cfg, resume) for cfg in rest]
+        for future in futures:
+            try:
+                future.result()
+            except BaseException:  # the runs not started yet are dropped
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+
+def _run_in_worker(cfg: RunConfig, resume: bool) -> None:
+    name = cfg.run.name
+    try:
+        run_pipeline(cfg, resume=resume, progress=False,
+                     echo=lambda line: print(f"{name}: {line}", flush=True))
+    except ClaeError as exc:  # as a plain ClaeError: the subclasses' arguments do not pickle
+        raise ClaeError(f"run {name!r}: {exc}") from None

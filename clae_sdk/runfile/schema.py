@@ -65,8 +65,9 @@ HELP = {
             "seed": "seed of collection, SAE training, the steering env and PPO",
             "device": "cpu, cuda or auto, for every stage",
             "threads": "torch CPU threads for every stage (0: torch's default, one per "
-                       "core); the shipped artifacts were made with 2, and another count "
-                       "sums floats in another order and trains other weights",
+                       "core); the shipped artifacts were made with their run files' "
+                       "count (velocity's 1, the others' 2), and another count sums "
+                       "floats in another order and trains other weights",
             "out": "run directory (default: runs/NAME; clae run --out overrides it)"},
     "policy": {"name": "registered policy with an intervention point, or a checkpoint dir"},
     "collect": {"scenario": "registered scenario of the rollouts",
