@@ -3,11 +3,12 @@
 import contextlib
 import io
 import json
+from pathlib import Path
 
 import pytest
 
 from clae_sdk.cli import main
-from clae_sdk.runfile.reproduce import load_runs, shipped_behaviors, shipped_runs
+from clae_sdk.runfile.reproduce import load_runs, manifest_jobs, shipped_behaviors, shipped_runs
 from clae_sdk.steering.method_specs import METHODS, TRAINED_POLICIES
 
 ROWS = ["base", "sae", "fixed-scalar", "linear-probe", "multiplicative", "clae"]
@@ -37,11 +38,14 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
             steer.candidates) == budget
     assert (steer.distill_episodes, steer.distill_loss) == (16, "thrusts")
     assert steer.lr == (0.0 if behavior == "velocity" else 0.001)
-    assert (steer.fade_near, steer.fade_far) == (0.2, 0.5)
-    # velocity's policy acts at 20 Hz, 96 units wide, fitted over every held step for 8
-    # passes; the others' at 10 Hz, 64 wide, at the decision's step for 4
-    way = {"velocity": (5, 96, True, 8)}.get(behavior, (10, 64, False, 4))
-    assert (steer.action_repeat, steer.hidden, steer.distill_hold, steer.distill_epochs) == way
+    # velocity's edit fades out between 0.3 and 0.1 m from a cylinder, the others' between
+    # 0.5 and 0.2; velocity's policy acts at 20 Hz, 96 units wide, fitted over every held
+    # step for 8 passes at a rate falling to 1e-4; the others' at 10 Hz, 64 wide, at the
+    # decision's step for 4 at a constant rate
+    way = {"velocity": (0.1, 0.3, 5, 96, True, 8, 1e-4)}.get(
+        behavior, (0.2, 0.5, 10, 64, False, 4, None))
+    assert (steer.fade_near, steer.fade_far, steer.action_repeat, steer.hidden,
+            steer.distill_hold, steer.distill_epochs, steer.distill_actor_lr_end) == way
     assert steer.splice == "error_preserving"
     assert first.collect.steps * first.collect.envs * first.collect.drones == 192_000
     for cfg in configs:
@@ -49,7 +53,8 @@ def test_the_shipped_runs_load_and_cover_every_method(behavior, tmp_path):
     trained = [c for c in configs if c.eval.methods[-1] in ("clae", "multiplicative")]
     assert len({(c.steer.warm_start_episodes, c.steer.total_steps, c.steer.candidates,
                  c.steer.distill_episodes, c.steer.fade_far, c.steer.lr, c.steer.hidden,
-                 c.steer.action_repeat, c.steer.distill_hold, c.steer.distill_epochs)
+                 c.steer.action_repeat, c.steer.distill_hold, c.steer.distill_epochs,
+                 c.steer.fade_near, c.steer.distill_actor_lr_end)
                 for c in trained}) == 1
     for cfg in configs[1:]:  # everything after the first reuses its data, SAE and probe
         assert cfg.sae.path == "../clae/sae" and cfg.probe.path == "../clae/probe.json"
@@ -125,6 +130,55 @@ def test_shipping_a_reproduce_output_feeds_eval_and_the_demo(quick, tmp_path, mo
         assert (tmp_path / "demo" / name).stat().st_size > 1000
     metrics = json.loads((tmp_path / "demo" / "metrics.json").read_text())
     assert set(metrics) == {"base", "clae"}
+
+
+def _numbers(path):
+    return {k: v for k, v in json.loads(path.read_text()).items() if isinstance(v, int | float)}
+
+
+def test_two_runs_at_a_time_make_what_one_at_a_time_makes(quick, tmp_path):
+    """Velocity's manifest runs two at a time (the quick fixture), each on one thread: the
+    first run's shared stages first, then every run in a worker; ``--jobs 1`` makes the
+    same policies and every result to the last bit."""
+    out, _ = quick
+    assert manifest_jobs("velocity") == 2 and manifest_jobs("formation") == 1
+    assert {c.run.threads for c in load_runs("velocity", tmp_path / "unused")} == {1}
+    first, then = json.loads((out / "clae" / "stages.json").read_text())["invocations"]
+    assert list(first["stages"]) == ["collect", "sae", "probe"]
+    assert [(k, v["status"]) for k, v in then["stages"].items()] == [
+        ("collect", "skipped"), ("sae", "skipped"), ("probe", "skipped"), ("steer", "done"),
+        ("eval:sae", "done"), ("eval:clae", "done")]
+    one = tmp_path / "one"
+    assert main(["reproduce", "velocity", "--quick", "--jobs", "1", "--out", str(one)]) == 0
+    assert len(json.loads((one / "clae" / "stages.json").read_text())["invocations"]) == 1
+    evals = sorted(p.relative_to(out) for p in out.glob("*/eval/*.json"))
+    assert len(evals) == len(ROWS)
+    for path in evals:
+        assert _numbers(one / path) == _numbers(out / path), path
+    for run in ("clae", "multiplicative"):
+        actor = Path(run) / "steer" / "actor" / "actor.safetensors"
+        assert (one / actor).read_bytes() == (out / actor).read_bytes()
+
+
+def test_a_run_that_fails_in_a_worker_stops_reproduce_naming_it(tmp_path, monkeypatch,
+                                                                capsys):
+    runs = tmp_path / "runs"
+    (runs / "mine").mkdir(parents=True)
+    (runs / "mine" / "reproduce.toml").write_text('runs = ["base", "broken"]\njobs = 2\n')
+    (runs / "mine" / "base.toml").write_text(
+        '[run]\nthreads = 1\n[steer]\nbehavior = "velocity"\n[eval]\nmethods = ["base"]\n')
+    (runs / "mine" / "broken.toml").write_text(
+        '[run]\nthreads = 1\n[collect]\npath = "../nowhere/activations.safetensors"\n'
+        '[sae]\npath = "../nowhere/sae"\n[probe]\npath = "../nowhere/probe.json"\n'
+        '[steer]\nbehavior = "velocity"\n[eval]\nmethods = ["fixed-scalar"]\n')
+    monkeypatch.setattr("clae_sdk.runfile.reproduce.RUNS_DIR", runs)
+    assert main(["reproduce", "mine", "--quick", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "run 'broken'" in err and "nowhere" in err and "not found" in err
+    assert (tmp_path / "out" / "base" / "eval" / "base.json").is_file()  # the other ran
+    (runs / "mine" / "reproduce.toml").write_text('runs = ["base"]\njobs = 0\n')
+    assert main(["reproduce", "mine", "--quick", "--out", str(tmp_path / "again")]) == 2
+    assert "reproduce.toml: jobs: expected an integer >= 1, got 0" in capsys.readouterr().err
 
 
 def test_reproduce_names_the_behaviors_it_has(capsys):
