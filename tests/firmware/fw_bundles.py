@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import torch
 
 from clae_sdk.export.limits import BEHAVIORS
 from clae_sdk.policies.checkpoint import SHIPPED_DIR
+from clae_sdk.runfile.load import read_toml
+from clae_sdk.runfile.reproduce import RUNS_DIR
 
 ARTIFACTS = SHIPPED_DIR.parent
 
@@ -29,7 +30,7 @@ def bundle_behavior(bundle: Path) -> str:
 # the shipped velocity bundles' shapes (clae_sdk/artifacts/runs/velocity/*.toml): k = 32
 # latents of a 30 -> 120 SAE, error-preserving splice, the actor's width and the steps it
 # acts every as the velocity run file says
-VELOCITY_STEER = tomllib.loads((ARTIFACTS / "runs" / "velocity" / "clae.toml").read_text())["steer"]
+VELOCITY_STEER = read_toml(RUNS_DIR / "velocity" / "clae.toml")["steer"]
 LAYOUT_LATENTS = (3, 11, 20, 33, 41, 47, 52, 58, 64, 71, 77, 84, 90, 97, 105, 113,
                   0, 7, 15, 26, 30, 37, 44, 55, 61, 68, 74, 81, 87, 94, 101, 118)
 # 8 latents: the count the formation and stealth bundles edited before they edited 16 and
@@ -55,7 +56,7 @@ def shipped_layout(root: Path) -> dict[str, Path]:
         paths[name] = random_bundle(root / relative, latents=LAYOUT_LATENTS,
                                     splice="error_preserving",
                                     action_repeat=VELOCITY_STEER["action_repeat"],
-                                    hidden=VELOCITY_STEER.get("hidden", 64),
+                                    hidden=VELOCITY_STEER["hidden"],
                                     near_identity=True, **args)
     return paths
 
