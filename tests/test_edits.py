@@ -42,6 +42,18 @@ def test_affine_changes_only_selected_latents(sae):
     assert torch.allclose(AffineEdit().apply(x, params, target).x, sae.decode(expected))
 
 
+def test_error_preserving_splice_adds_only_the_edit_s_change_to_x(sae):
+    x = torch.randn(5, 30)
+    target = EditTarget(sae, [1, 2], splice="error_preserving")
+    params = torch.tensor([2.0, 3.0, 0.05, -0.05]).expand(5, 4)
+    latents = sae.encode(x)
+    # x' = x + D(l') - D(l) = x + sum_j (l'_j - l_j) W_dec[j] (the decoder bias cancels)
+    change = (latents[:, 1:2] + 0.05) * sae.W_dec[1] + (2 * latents[:, 2:3] - 0.05) * sae.W_dec[2]
+    out = AffineEdit().apply(x, params, target).x
+    assert torch.allclose(out, x + change, atol=1e-6)
+    assert not torch.allclose(out, x, atol=1e-3)
+
+
 def test_params_are_clamped_to_bounds(sae):
     x = torch.randn(4, 30)
     target = EditTarget(sae, [0])

@@ -39,6 +39,7 @@ from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
 from clae_sdk.progress import progress_bar
+from clae_sdk.steering import ppo_loss
 from clae_sdk.steering.actor_critic import ActorCritic, PPOModel
 from clae_sdk.steering.distill import DistillLoss, distill
 from clae_sdk.steering.env_protocol import BatchedEnv
@@ -183,20 +184,6 @@ def _check_resumable(saved: dict[str, Any], cfg: PPOConfig, path: Path) -> None:
         raise ClaeError(f"{path}: cannot resume with a different config ({diffs})")
 
 
-def gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor,
-        next_value: torch.Tensor, gamma: float, lam: float) -> torch.Tensor:
-    """GAE advantages of ``[T, A]`` rollouts; ``dones[t]`` ends the episode after step ``t``."""
-    advantages = torch.zeros_like(rewards)
-    last = torch.zeros_like(next_value)
-    for t in reversed(range(rewards.shape[0])):
-        following = next_value if t == rewards.shape[0] - 1 else values[t + 1]
-        live = 1.0 - dones[t].float()
-        delta = rewards[t] + gamma * following * live - values[t]
-        last = delta + gamma * lam * live * last
-        advantages[t] = last
-    return advantages
-
-
 def _explained_variance(pred: torch.Tensor, target: torch.Tensor) -> float:
     var = target.var()
     return float("nan") if float(var) == 0.0 else float(1.0 - (target - pred).var() / var)
@@ -313,7 +300,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
                         final = info.get("final_obs")
                         boot = (model.get_value(final.to(device, torch.float32))
                                 if final is not None else val_buf[t])
-                        reward = reward + cfg.gamma * boot * cut
+                        reward = ppo_loss.bootstrap_truncated(reward, boot, cut, cfg.gamma)
                     rew_buf[t], done_buf[t] = reward, done
                     next_obs = obs.to(device, torch.float32)
                     global_step += agents
@@ -321,7 +308,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
 
             # 2. advantages
             with torch.no_grad():
-                advantages = gae(rew_buf, val_buf, done_buf, model.get_value(next_obs),
+                advantages = ppo_loss.gae(rew_buf, val_buf, done_buf, model.get_value(next_obs),
                                  cfg.gamma, cfg.gae_lambda)
                 returns = advantages + val_buf
             b_obs = obs_buf.reshape(batch_size, env.obs_dim)
@@ -337,24 +324,11 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
                 for mb in torch.tensor_split(order, cfg.num_minibatches):
                     _, new_logp, entropy, new_value = model.get_action_and_value(
                         b_obs[mb], b_u[mb])
-                    log_ratio = new_logp - b_logp[mb]
-                    ratio = log_ratio.exp()
-                    with torch.no_grad():
-                        approx_kl = ((ratio - 1) - log_ratio).mean()
-                        clipfracs.append(((ratio - 1.0).abs() > cfg.clip_coef).float().mean())
-                    mb_adv = b_adv[mb]
-                    if cfg.norm_adv:
-                        mb_adv = (mb_adv - mb_adv.mean()) / (mb_adv.std() + 1e-8)
-                    pg_loss = torch.max(
-                        -mb_adv * ratio,
-                        -mb_adv * ratio.clamp(1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
-                    if cfg.clip_vloss:
-                        v_clipped = b_val[mb] + (new_value - b_val[mb]).clamp(
-                            -cfg.clip_coef, cfg.clip_coef)
-                        v_loss = 0.5 * torch.max((new_value - b_ret[mb]) ** 2,
-                                                 (v_clipped - b_ret[mb]) ** 2).mean()
-                    else:
-                        v_loss = 0.5 * ((new_value - b_ret[mb]) ** 2).mean()
+                    losses = ppo_loss.minibatch_losses(
+                        new_logp, b_logp[mb], b_adv[mb], new_value, b_val[mb], b_ret[mb],
+                        cfg.clip_coef, cfg.norm_adv, cfg.clip_vloss)
+                    pg_loss, v_loss, approx_kl = losses.policy, losses.value, losses.approx_kl
+                    clipfracs.append(losses.clipfrac)
                     entropy_loss = entropy.mean()
                     loss = pg_loss - cfg.ent_coef * entropy_loss + cfg.vf_coef * v_loss
                     optimizer.zero_grad(set_to_none=True)

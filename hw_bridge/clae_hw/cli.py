@@ -16,6 +16,7 @@ from typing import Annotated, Any
 
 import typer
 
+from clae_hw.bridge.safety import LINK_TIMEOUT
 from clae_sdk.telemetry import TelemetryOptions, build_publisher, with_telemetry_options
 
 hw_app = typer.Typer(help="Crazyflie hardware bridge: software Crazyflies and the ground "
@@ -287,7 +288,7 @@ def fly_cmd(
         help="When one drone's link is lost: hold (the others fly on) or land (all).")] = "hold",
     link_timeout: Annotated[float, typer.Option(
         min=0.05, help="Seconds without fresh data (or with a stopped drone clock) that "
-                       "count as a lost link.")] = 0.5,
+                       "count as a lost link.")] = LINK_TIMEOUT,
     do_deploy: Annotated[bool, typer.Option(
         "--deploy/--no-deploy", help="Deploy first (default: only verify that the drones "
                                      "are deployed as the swarm file says).")] = False,

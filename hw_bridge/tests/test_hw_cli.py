@@ -59,3 +59,14 @@ def _try_open(scf: SyncCrazyflie) -> bool:
         return True
     except Exception:
         return False
+
+
+def test_fly_s_link_timeout_default_is_the_safety_policy_s() -> None:
+    """``clae hw fly --link-timeout`` defaults to the safety policy's link limit, 0.5 s as
+    hw_bridge/README.md documents, for both the data age and the stopped clock."""
+    from clae_hw.bridge.safety import SafetyPolicy
+    from clae_hw.cli import hw_app
+
+    fly = typer.main.get_command(hw_app).commands["fly"]
+    default = next(p.default for p in fly.params if p.name == "link_timeout")
+    assert default == SafetyPolicy().max_age == SafetyPolicy().stale_after == 0.5

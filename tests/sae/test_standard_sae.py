@@ -107,3 +107,26 @@ def test_spliced_action_error_small_for_good_sae():
     err = spliced_action_error(sae, policy, point, obs)
     untrained = StandardSAE(StandardSAEConfig(d_in=30, d_sae=90))
     assert err < 0.05 * spliced_action_error(untrained, policy, point, obs)
+
+
+def test_encode_and_decode_by_hand_with_non_zero_biases():
+    torch.manual_seed(3)
+    sae = StandardSAE(StandardSAEConfig(d_in=3, d_sae=4))
+    with torch.no_grad():
+        sae.W_enc.copy_(torch.randn(3, 4))
+        sae.W_dec.copy_(torch.randn(4, 3))
+        sae.b_enc.copy_(torch.tensor([0.1, -0.2, 0.3, 0.0]))
+        sae.b_dec.copy_(torch.tensor([0.5, -1.0, 2.0]))
+    x = torch.tensor([[1.0, 2.0, -1.0]])
+    latents = torch.tensor([[0.0, 2.0, 1.5, 0.0]])
+    by_hand = torch.stack([sum(latents[0, j] * sae.W_dec[j, i] for j in range(4)) + sae.b_dec[i]
+                           for i in range(3)])
+    assert torch.allclose(sae.decode(latents)[0], by_hand)
+    pre = torch.stack([sum((x[0, i] - sae.b_dec[i]) * sae.W_enc[i, j] for i in range(3))
+                       + sae.b_enc[j] for j in range(4)])
+    assert torch.allclose(sae.encode(x)[0], pre.clamp_min(0.0))
+    assert bool((pre < 0).any()) and bool((pre > 0).any())  # the ReLU cuts some, keeps some
+    plain = StandardSAE(StandardSAEConfig(d_in=3, d_sae=4, apply_b_dec_to_input=False))
+    plain.load_state_dict(sae.state_dict())
+    pre_plain = x[0] @ sae.W_enc + sae.b_enc
+    assert torch.allclose(plain.encode(x)[0], pre_plain.clamp_min(0.0))

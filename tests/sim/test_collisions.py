@@ -1,8 +1,10 @@
 """Collision detection, responses, episode flags and success."""
 
+import pytest
 import torch
 from sim_helpers import Fixed
 
+from clae_sdk.sim.collisions import wall_contacts
 from clae_sdk.sim.core import Simulator
 from clae_sdk.sim.params import CrazyflieParams
 
@@ -57,6 +59,30 @@ def test_wall_contact_is_not_a_collision():
     # noise off: speed 0.5 |v| = 1 m/s along unit(inward normal, -0.75)
     assert torch.allclose(vel, torch.tensor([-0.8, 0.0, -0.6]), atol=1e-2)
     assert bool(sim.state.collision_free[0]) and int(sim.state.ep_wall_contacts[0, 0]) == 1
+
+
+@pytest.mark.parametrize(("start", "vel"), [
+    ([4.95, 0, 2], [2.0, 0, 0]), ([-4.95, 0, 2], [-2.0, 0, 0]),
+    ([0, 4.95, 2], [0, 2.0, 0]), ([0, -4.95, 2], [0, -2.0, 0]),
+    ([0, 0, 9.95], [0, 0, 2.0])], ids=["+x", "-x", "+y", "-y", "ceiling"])
+def test_every_wall_and_the_ceiling_register_a_contact(start, vel):
+    sim = Simulator(1, 1, Fixed([start]), noise=False)
+    sim.set_state(vel=torch.tensor([[vel]]))
+    infos = hover(sim, 10)
+    assert int(sum(i["new_wall_contact"][0, 0] for i in infos)) == 1
+    assert int(sim.state.ep_wall_contacts[0, 0]) == 1
+
+
+def test_wall_contacts_at_the_bound_itself_and_not_inside():
+    low, high = torch.tensor([-5.0, -5.0, 0.0]), torch.tensor([5.0, 5.0, 10.0])
+    # [3, E] positions: exactly on each x/y bound and the ceiling, then just inside each
+    pos = torch.tensor([[-5.0, 5.0, 0.0, 0.0, 0.0, -4.999, 4.999, 0.0, 0.0, 0.0],
+                        [0.0, 0.0, -5.0, 5.0, 0.0, 0.0, 0.0, -4.999, 4.999, 0.0],
+                        [2.0, 2.0, 2.0, 2.0, 10.0, 2.0, 2.0, 2.0, 2.0, 9.999]])
+    hit = wall_contacts(pos, low.view(3, 1), high.view(3, 1))
+    assert hit.tolist() == [True] * 5 + [False] * 5
+    assert not bool(wall_contacts(torch.tensor([[0.0], [0.0], [0.0]]), low.view(3, 1),
+                                  high.view(3, 1)))  # the floor is not a wall
 
 
 def test_floor_landing_stops_the_drone_once():

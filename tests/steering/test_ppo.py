@@ -6,7 +6,7 @@ from steering_helpers import TargetEnv
 
 from clae_sdk.errors import ClaeError
 from clae_sdk.steering import PPOConfig, load_actor, train_ppo
-from clae_sdk.steering.ppo import gae
+from clae_sdk.steering.ppo_loss import gae
 from clae_sdk.steering.scalars import COLUMNS, read_scalars
 
 SMALL = PPOConfig(total_steps=64 * 8 * 12, num_steps=8, num_minibatches=4, update_epochs=5,

@@ -20,6 +20,8 @@ from clae_hw.bridge.names import STATE
 from clae_hw.bridge.state import StateView
 
 ON_LINK_LOSS = ("hold", "land")
+LINK_TIMEOUT = 0.5
+"""seconds without fresh data, or with a stopped drone clock, before a link counts as lost"""
 LINK, ESTIMATE = "link", "estimate"
 
 
@@ -27,8 +29,8 @@ LINK, ESTIMATE = "link", "estimate"
 class SafetyPolicy:
     """Limits of the checks and what the others do when one drone's link is lost."""
 
-    max_age: float = 0.5
-    stale_after: float = 0.5
+    max_age: float = LINK_TIMEOUT
+    stale_after: float = LINK_TIMEOUT
     on_link_loss: str = "hold"
     land_repeat: float = 0.25   # a landing drone's commands are repeated this often
 
