@@ -1,12 +1,13 @@
 # make demo: set up .venv and run the demo.  make test: set up .venv and run the tests.
 # make firmware-toolchain: Debian's ARM cross compiler and QEMU for the firmware tests.
+# make mutants: the mutation score of the numeric core (mutmut), into docs/benchmarks.md.
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 PLUGIN_DIRS := $(sort $(dir $(wildcard plugins/*/pyproject.toml examples/*/pyproject.toml hw_bridge/pyproject.toml)))
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint setup clean firmware-toolchain
+.PHONY: demo test lint setup clean firmware-toolchain mutants
 
 setup: $(STAMP)
 
@@ -24,6 +25,11 @@ demo: $(STAMP)
 # two workers, one per core; a test file's tests stay together (its fixtures are made once)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile
+
+# mutmut over the numeric core with its fast tests (about 25 min on 2 cores)
+mutants: $(STAMP)
+	$(PY) -m pip install -q -e '.[mutation]'
+	$(PY) benchmarks/mutation_score.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -65,6 +65,26 @@ def test_params_are_clamped_to_bounds(sae):
                        AffineEdit().apply(x, torch.tensor([[1.1, 0.0]]).expand(4, 2), target).x)
 
 
+def test_params_below_the_box_are_raised_to_its_low_bounds(sae):
+    x = torch.randn(4, 30)
+    target = EditTarget(sae, [0, 3])
+    low = AffineEdit().apply(x, torch.tensor([[0.1, -3.0, -1.0, -0.5]]).expand(4, 4), target).x
+    edge = AffineEdit().apply(x, torch.tensor([[0.5, 0.5, -0.1, -0.1]]).expand(4, 4), target).x
+    assert torch.equal(low, edge)
+
+
+def test_latent_ids_are_long_whatever_they_are_given_as(sae):
+    target = EditTarget(sae, [3.0, 10.0])
+    assert target.latents.dtype == torch.long and target.latents.tolist() == [3, 10]
+
+
+def test_a_target_without_an_sae_keeps_its_latents_unchecked():
+    target = EditTarget(None, [100, 200])  # a raw edit: indices of the activation itself
+    assert target.latents.tolist() == [100, 200]
+    with pytest.raises(ClaeError, match="needs an SAE basis"):
+        AffineEdit().apply(torch.randn(2, 30), torch.ones(2, 4), target)
+
+
 def test_non_finite_params_drop_the_edit_for_that_robot_only(sae):
     x = torch.randn(3, 4, 30)
     target = EditTarget(sae, [5, 6])

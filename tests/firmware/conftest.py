@@ -5,6 +5,11 @@ Every test runs over the shipped base policy, every shipped steering bundle
 shipped velocity bundles' layout and shapes (``layout-*``) and others that exercise each
 edit form, splice, head and behavior (formation, stealth), so the C-vs-torch comparison
 runs before any steering policy ships.
+
+These tests compare the C code with the SDK's torch code; they are not the net for the
+torch code itself. Each torch function they exercise also has a fast test against
+hand-computed values (firmware/README.md, "Tests and cost"; the mutation score in
+docs/benchmarks.md is measured without this directory).
 """
 
 from __future__ import annotations

@@ -130,3 +130,48 @@ def test_encode_and_decode_by_hand_with_non_zero_biases():
     plain.load_state_dict(sae.state_dict())
     pre_plain = x[0] @ sae.W_enc + sae.b_enc
     assert torch.allclose(plain.encode(x)[0], pre_plain.clamp_min(0.0))
+
+
+def test_a_config_from_a_dict_needs_only_the_fields_without_defaults():
+    from clae_sdk.sae.base import SAEConfig
+
+    cfg = StandardSAEConfig.from_dict({"architecture": "standard", "d_in": 3, "d_sae": 4})
+    assert (cfg.d_in, cfg.d_sae, cfg.l1_coefficient, cfg.metadata) == (3, 4, 1e-3, {})
+    with pytest.raises(ClaeError, match=r"^cfg\.json: missing field\(s\) d_sae$"):
+        SAEConfig.from_dict({"d_in": 3})
+    with pytest.raises(ClaeError, match=r"^cfg\.json: unknown field\(s\) bogus"):
+        SAEConfig.from_dict({"d_in": 3, "d_sae": 4, "bogus": 1})
+
+
+def test_the_report_holds_the_metrics_sae_eval_prints():
+    from clae_sdk.sae.metrics import sae_report
+
+    x, _, _ = planted_dictionary()
+    torch.manual_seed(0)
+    sae = StandardSAE(StandardSAEConfig(d_in=30, d_sae=64))
+    report = sae_report(sae, x[:256])
+    assert list(report) == ["explained_variance", "l0", "dead_latents", "d_sae"]
+    assert report["d_sae"] == 64
+    assert report["explained_variance"] == explained_variance(sae, x[:256])
+    assert report["l0"] == l0(sae, x[:256]) and report["dead_latents"] == dead_latents(sae, x[:256])
+
+
+def test_a_fresh_sae_has_decoder_rows_of_norm_0_1_and_a_tied_encoder():
+    torch.manual_seed(0)
+    sae = StandardSAE(StandardSAEConfig(d_in=5, d_sae=7))
+    assert torch.allclose(sae.W_dec.norm(dim=1), torch.full((7,), 0.1))
+    assert torch.equal(sae.W_enc, sae.W_dec.T)
+
+
+def test_the_training_loss_is_the_squared_error_plus_the_weighted_l1():
+    torch.manual_seed(0)
+    sae = StandardSAE(StandardSAEConfig(d_in=5, d_sae=7, l1_coefficient=0.5))
+    x = torch.randn(4, 5)
+    out = sae.training_loss(x)
+    latents = sae.encode(x)
+    mse = ((sae.decode(latents) - x) ** 2).sum(-1).mean()
+    l1 = (latents * sae.W_dec.norm(dim=1)).sum(-1).mean()
+    assert set(out) == {"loss", "mse", "l1", "latents"}
+    assert torch.allclose(out["mse"], mse) and torch.allclose(out["l1"], l1)
+    assert torch.allclose(out["loss"], mse + 0.5 * l1)  # l1_scale 1 by default
+    assert torch.allclose(sae.training_loss(x, l1_scale=0.0)["loss"], mse)

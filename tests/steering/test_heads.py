@@ -155,3 +155,83 @@ def test_a_narrow_start_near_a_bound_keeps_its_mean():
     assert float(dist.beta.detach()[0, 0]) == pytest.approx(8.0 * 18.0)  # 8 (1 - u) / u
     with pytest.raises(ValueError, match="must be > 1"):
         head.start_at(torch.tensor([1.0, 0.0]), concentration=1.0)
+
+
+@pytest.mark.parametrize("name", sorted(HEADS))
+def test_a_head_on_a_batch_of_any_rank_equals_it_on_the_flattened_batch(name):
+    """[E, N, features] (envs x robots, as the steering env feeds it) scores and samples
+    per robot exactly as the flattened [E N, features] batch does."""
+    torch.manual_seed(0)
+    head = make_head(name, 8, LOW, HIGH)
+    with torch.no_grad():  # non-trivial, unequal parameters in every output
+        for p in head.parameters():
+            p.copy_(torch.randn_like(p))
+    features = torch.randn(3, 5, 8)
+    flat, batched = head(features.reshape(15, 8)), head(features)
+    u = flat.sample().clamp(0.1, 0.9) if name == "beta" else flat.sample()
+    assert batched.log_prob(u.reshape(3, 5, 2)).shape == (3, 5)
+    assert torch.allclose(batched.log_prob(u.reshape(3, 5, 2)).reshape(15), flat.log_prob(u))
+    assert batched.deterministic().shape == (3, 5, 2)
+    assert torch.allclose(batched.deterministic().reshape(15, 2), flat.deterministic())
+    if name != "gaussian_tanh":  # its entropy is a one-sample estimate
+        assert torch.allclose(batched.entropy().reshape(15), flat.entropy())
+    assert batched.entropy().shape == (3, 5)
+    for value in (batched.log_prob(u.reshape(3, 5, 2)), batched.entropy(), batched.sample()):
+        assert value.dtype == torch.float32
+
+
+def test_the_box_is_float32_from_ints_or_float64_and_needs_high_above_low_everywhere():
+    from clae_sdk.steering.heads import _box
+
+    low, high = _box((0, -1), torch.tensor([10.0, 1.0], dtype=torch.float64), 2)
+    assert low.dtype == high.dtype == torch.float32
+    assert low.tolist() == [0.0, -1.0] and high.tolist() == [10.0, 1.0]
+    with pytest.raises(ValueError, match="high > low everywhere"):
+        _box((0.0, 1.0), (1.0, 1.0), 2)
+
+
+@pytest.mark.parametrize("name", sorted(HEADS))
+def test_a_scalar_box_with_an_action_dim_gives_that_many_actions(name):
+    head = make_head(name, 4, 0.0, 1.0, action_dim=3)
+    assert head.action_dim == 3 and head.low.shape == head.high.shape == (3,)
+    assert head(torch.randn(2, 4)).sample().shape == (2, 3)
+
+
+def test_the_beta_mean_is_kept_inside_the_stored_bounds():
+    big, one = torch.tensor([[1e9, 1.0]]), torch.tensor([[1.0, 1e9]])
+    dist = BetaDistribution(big, one, LOW, HIGH)
+    bounds = torch.tensor([1.0 - BETA_EPS, BETA_EPS])  # float32, as the means are
+    assert torch.equal(dist.deterministic()[0], bounds)
+
+
+def test_beta_logits_are_clamped_before_the_softplus():
+    from clae_sdk.steering.heads import BETA_LOGIT_LIMIT
+
+    head = make_head("beta", 2, LOW, HIGH)
+    with torch.no_grad():
+        head.logits.weight.zero_()
+        head.logits.bias.copy_(torch.tensor([1e4, -1e4, -1e4, 1e4]))
+    dist = head(torch.zeros(1, 2))
+    assert dist.alpha[0].tolist() == pytest.approx([1.0 + BETA_LOGIT_LIMIT, 1.0])
+    assert dist.beta[0].tolist() == pytest.approx([1.0, 1.0 + BETA_LOGIT_LIMIT])
+
+
+def test_unit_coordinates_are_float32_and_kept_off_the_bounds():
+    from clae_sdk.steering.heads import START_MARGIN
+
+    head = make_head("beta", 2, LOW, HIGH)
+    u = head.unit(torch.tensor([0.0, 0.0], dtype=torch.float64))
+    assert u.dtype == torch.float32
+    assert u.tolist() == pytest.approx([START_MARGIN, 0.5])
+    assert head.unit(torch.tensor([20.0, 0.1])).tolist() == pytest.approx(
+        [1.0 - START_MARGIN, 1.0 - START_MARGIN])
+
+
+def test_the_squashed_entropy_estimate_adds_the_tanh_jacobian():
+    from clae_sdk.steering.heads import TanhGaussianDistribution
+
+    mean, log_std = torch.full((1, 2), 3.0), torch.full((1, 2), -12.0)
+    dist = TanhGaussianDistribution(mean, log_std, LOW, HIGH)
+    # a near-point mass at z = 3: H(z) + log(1 - tanh(3)^2), summed over both dimensions
+    expected = Normal(mean, log_std.exp()).entropy().sum() + 2 * math.log(1 - math.tanh(3) ** 2)
+    assert float(dist.entropy()) == pytest.approx(float(expected), rel=1e-4)

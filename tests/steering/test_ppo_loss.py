@@ -73,6 +73,9 @@ def test_the_value_loss_clips_the_move_from_the_old_value():
     # clipped to [-0.2, 0.2]: 0.2 (error 0.8 beats 0.5) and -0.2 (error 0.8 against 1.0)
     assert float(value_loss(new, old, returns, 0.2)) == pytest.approx(
         0.5 * (0.64 + 1.0) / 2)
+    # far below the old value: the clip holds the value at -0.2, whose error is the larger
+    low = value_loss(torch.tensor([-2.5]), torch.tensor([0.0]), torch.tensor([-3.0]), 0.2)
+    assert float(low) == pytest.approx(0.5 * 2.8 ** 2)
     value = torch.zeros(2)
     losses = minibatch_losses(value, value, value, new, old, returns, 0.2, False, True)
     assert float(losses.value) == pytest.approx(0.5 * (0.64 + 1.0) / 2)
@@ -85,6 +88,8 @@ def test_kl_estimate_and_clip_fraction():
     kl = ((0.5 - 1) - log_ratio[0] + (2.0 - 1) - log_ratio[2]) / 3
     assert float(approx_kl(log_ratio)) == pytest.approx(float(kl))
     assert float(clip_fraction(torch.tensor([0.5, 1.0, 1.19, 1.21]), 0.2)) == 0.5
+    # exactly at the edge of the range is inside it
+    assert float(clip_fraction(torch.tensor([0.5, 1.5, 1.0, 2.0]), 0.5)) == 0.25
 
 
 def test_a_truncated_step_is_bootstrapped_with_the_final_value():
@@ -95,13 +100,15 @@ def test_a_truncated_step_is_bootstrapped_with_the_final_value():
 
 
 def test_gae_of_one_live_agent_is_the_discounted_sum_of_deltas():
-    rewards = torch.tensor([[1.0], [0.0]])
-    values = torch.tensor([[2.0], [3.0]])
-    adv = gae(rewards, values, torch.zeros(2, 1, dtype=torch.bool), torch.tensor([5.0]),
+    rewards = torch.tensor([[1.0], [0.0], [2.0]])
+    values = torch.tensor([[2.0], [3.0], [7.0]])
+    adv = gae(rewards, values, torch.zeros(3, 1, dtype=torch.bool), torch.tensor([5.0]),
               gamma=0.5, lam=0.5)
-    d1 = 0.0 + 0.5 * 5.0 - 3.0
+    d2 = 2.0 + 0.5 * 5.0 - 7.0
+    d1 = 0.0 + 0.5 * 7.0 - 3.0
     d0 = 1.0 + 0.5 * 3.0 - 2.0
-    assert torch.allclose(adv, torch.tensor([[d0 + 0.25 * d1], [d1]]))
+    assert torch.allclose(adv, torch.tensor([[d0 + 0.25 * (d1 + 0.25 * d2)],
+                                             [d1 + 0.25 * d2], [d2]]))
 
 
 class AliveEnv(TargetEnv):
