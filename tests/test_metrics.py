@@ -30,3 +30,9 @@ def test_reaching_the_radius_itself_counts_and_nobody_reaching_gives_no_time():
     assert none.as_dict() == {"episodes": 1, "collision_free_rate": 1.0, "success_rate": 0.0,
                               "goal_distance": 3.5, "time_to_goal": none.time_to_goal,
                               "reached": 0.0}
+
+
+def test_each_env_s_time_goes_to_its_own_robots():
+    timer = GoalTimer((2, 3))
+    timer.update(torch.zeros(2, 3), torch.tensor([0.25, 0.5]), 0.8)
+    assert timer.first.tolist() == [[0.25] * 3, [0.5] * 3]

@@ -171,6 +171,8 @@ def test_probe_dataset_probes_the_sae_latents_of_the_activations():
     assert probe_dataset(data, sae, ["target"], k=3, n_splits=2).combine == "mean"
     with pytest.raises(ClaeError, match="^--metric 'nosuch'"):
         probe_dataset(data, sae, ["nosuch"], k=3, n_splits=2)
+    with pytest.raises(ClaeError, match="^--probe-metric 'nosuch'"):
+        probe_dataset(data, sae, ["nosuch"], k=3, n_splits=2, option="--probe-metric")
 
 
 def test_k_may_exceed_the_number_of_rows():
