@@ -30,6 +30,9 @@ class Behavior(ABC):
 
     ``demo_scenarios``: the scenarios ``clae demo`` draws (empty: ``scenario`` alone).
 
+    ``task_term_names``: names of ``task_reward``'s terms in order, for the signal check
+    (``clae steer diagnose``; default ``task_0``, ``task_1``, ...).
+
     ``metrics_streamable`` (default True) says every value of ``metrics`` is a mean over
     the record's rows (one per step and robot), so an evaluation may call ``metrics`` on
     blocks of steps and combine the blocks weighted by their row counts (exact for means);
@@ -39,6 +42,7 @@ class Behavior(ABC):
     name: str
     scenario: str = "o_random"
     demo_scenarios: tuple[str, ...] = ()
+    task_term_names: tuple[str, ...] = ()
     head_dim: int = 0
     probe_metrics: tuple[str, ...] = ()
     metrics_streamable: bool = True

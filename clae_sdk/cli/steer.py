@@ -1,4 +1,5 @@
-"""``clae steer train``: train a steering policy with PPO in the steering environment."""
+"""``clae steer train``: train a steering policy with PPO in the steering environment;
+``clae steer diagnose``: check that a run file's reward gives PPO a signal to learn."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-app = typer.Typer(help="Train steering policies.", no_args_is_help=True)
+app = typer.Typer(help="Train steering policies, check their rewards.", no_args_is_help=True)
 
 _OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--lr",
                 "head": "--head", "seed": "--seed", "device": "--device"}
@@ -15,7 +16,7 @@ _OWN_OPTIONS = {"total_steps": "--steps", "num_steps": "--num-steps", "lr": "--l
 
 @app.callback()
 def _group() -> None:
-    """Train steering policies."""
+    """Train steering policies, check their rewards."""
 
 
 @app.command()
@@ -128,3 +129,60 @@ def curves(
                                      param_hint="RUNS")
         labelled[label] = steer
     typer.echo(learning_curves(labelled, out, title))
+
+
+@app.command()
+def diagnose(
+    file: Annotated[Path, typer.Argument(help="Run file (TOML).", metavar="RUN.toml")],
+    out: Annotated[Path | None, typer.Option(
+        help="Run directory (overrides \\[run] out): where its SAE and probe are, or go.")
+    ] = None,
+    rollouts: Annotated[int, typer.Option(
+        min=2, help="Rollouts of the run's shape (num_steps x agents); half fit the critic, "
+                    "half score it.")] = 4,
+    shuffles: Annotated[int, typer.Option(min=2, help="Shuffles of the advantages.")] = 8,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a field of the file, SECTION.FIELD=VALUE (e.g. "
+                      "steer.num_envs=256 to check a larger batch); repeatable.")] = None,
+) -> None:
+    """Does RUN.toml's reward give PPO a learnable signal at the run's batch size?
+
+    A fresh steering policy flies a few rollouts; for each weighted reward part (every task
+    term, stability, crash) and the total it prints the scale per decision, how much of the
+    return a critic predicts, and the policy gradient's norm with the real advantages over
+    its norm with them shuffled (about 1: noise). Exit code 1 when the total is noise. The
+    run's SAE and probe come from its run directory, made first when missing."""
+    from clae_sdk.device import torch_threads
+    from clae_sdk.runfile import load_run_config
+    from clae_sdk.runfile.checks import trained_methods
+    from clae_sdk.runfile.context import RunContext
+    from clae_sdk.runfile.pipeline import run_pipeline
+    from clae_sdk.runfile.stages import training_setup
+    from clae_sdk.steering.diagnose import NOISE, TOTAL
+    from clae_sdk.steering.diagnose import diagnose as check_signal
+    from clae_sdk.steering.method_specs import TRAINED_POLICIES
+
+    cfg = load_run_config(file, out=out, overrides=set_)
+    trained = trained_methods(cfg)
+    if not trained or trained[0] in TRAINED_POLICIES:
+        raise typer.BadParameter(f"{file}: eval.methods trains no steering policy "
+                                 f"({', '.join(cfg.eval.methods)}); the signal check is for "
+                                 "runs that steer through an SAE edit", param_hint="RUN.toml")
+    ctx = RunContext(cfg, resume=True)
+    needs_probe = cfg.steer.latents is None and not ctx.probe_file.exists()
+    if not (ctx.sae_dir / "cfg.json").exists() or needs_probe:
+        typer.echo(f"{ctx.paths.root}: no SAE and probe yet: running collect, sae, probe")
+        run_pipeline(cfg, resume=True, echo=typer.echo, only={"collect", "sae", "probe"})
+    with torch_threads(cfg.run.threads):
+        env, ppo, _, _ = training_setup(ctx, cfg.run.seed)
+        result = check_signal(env, ppo, rollouts, shuffles)
+    typer.echo(f"{file}: {cfg.steer.behavior}, {result.batch} decisions per update "
+               f"({rollouts} rollouts, {shuffles} shuffles)")
+    typer.echo(result.table())
+    total = result.part(TOTAL)
+    typer.echo(f"verdict: {total.verdict} (gradient ratio {total.ratio:.3f} against "
+               f"{1 + 3 * total.spread:.3f} for noise)")
+    for line in result.advice():
+        typer.echo(f"- {line}")
+    if total.verdict == NOISE:
+        raise typer.Exit(1)

@@ -19,6 +19,7 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from clae_sdk.runfile.checks import trained_methods
 from clae_sdk.runfile.config import RunConfig, pick
@@ -118,15 +119,16 @@ def train_steering(ctx: RunContext) -> None:
           f"episodes; {'within' if result.feasible else 'outside'} the base's CF / SR limits)")
 
 
-def _train_one(ctx: RunContext, out: Path, seed: int) -> None:
-    """Train one steering policy (or, for ``fine-tune`` / ``scratch``, the navigation
-    policy) with ``seed`` into ``out``."""
+def training_setup(ctx: RunContext, seed: int) -> tuple[Any, Any, Any, dict[str, Any]]:
+    """What the steer stage trains with ``seed``: the env, the PPO config, the model (None:
+    PPO builds its :class:`~clae_sdk.steering.actor_critic.ActorCritic`; ``fine-tune`` /
+    ``scratch``: the navigation policy) and the steer record."""
     from clae_sdk.rewards import RewardWeights
-    from clae_sdk.steering.build import build_steering_env, steer_record, write_steer_record
+    from clae_sdk.steering.build import build_steering_env, steer_record
     from clae_sdk.steering.env import SteeringEnvConfig
     from clae_sdk.steering.method_specs import TRAINED_POLICIES
     from clae_sdk.steering.policy_training import build_policy_training, training_record
-    from clae_sdk.steering.ppo import PPOConfig, train_ppo
+    from clae_sdk.steering.ppo import PPOConfig
 
     cfg = ctx.cfg
     run_wide = {"seed": seed, "device": cfg.run.device}
@@ -144,6 +146,16 @@ def _train_one(ctx: RunContext, out: Path, seed: int) -> None:
                                  cfg.policy.name, env_cfg, weights, latents_option=option)
         record = steer_record(env, ctx.sae_dir, cfg.steer.edit, cfg.policy.name)
     record["task_weights"] = dict(cfg.steer.task_weights)
+    return env, ppo, model, record
+
+
+def _train_one(ctx: RunContext, out: Path, seed: int) -> None:
+    """Train one steering policy (or, for ``fine-tune`` / ``scratch``, the navigation
+    policy) with ``seed`` into ``out``."""
+    from clae_sdk.steering.build import write_steer_record
+    from clae_sdk.steering.ppo import train_ppo
+
+    env, ppo, model, record = training_setup(ctx, seed)
     out.mkdir(parents=True, exist_ok=True)
     write_steer_record(out, record, resume=ctx.resume)
     train_ppo(env, ppo, run_dir=out, resume=ctx.resume, progress=ctx.progress, model=model)

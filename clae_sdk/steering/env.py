@@ -175,6 +175,20 @@ class SteeringObservation(BoxActions):
         return steered_actions(self.policy, self.point, self.form, self.target, obs, params)
 
 
+def reward_parts(behavior: Behavior, terms: Sequence[tuple[float, torch.Tensor]],
+                 hits: torch.Tensor, weights: RewardWeights) -> dict[str, torch.Tensor]:
+    """The steering reward of one simulator step split into its weighted parts: each task
+    term (named by the behavior's ``task_term_names``, else ``task_<i>``), ``stability``
+    (``-w_stab 1[C > 0]``) and ``crash`` (``-lambda_crash C``); they sum to
+    :func:`~clae_sdk.rewards.steering_reward`."""
+    names = tuple(behavior.task_term_names)
+    parts = {names[i] if i < len(names) else f"task_{i}": weight * term
+             for i, (weight, term) in enumerate(terms)}
+    parts["stability"] = steering_reward([], hits, RewardWeights(weights.w_stab, 0.0))
+    parts["crash"] = steering_reward([], hits, RewardWeights(0.0, weights.lambda_crash))
+    return parts
+
+
 class Control(Protocol):
     """What a :class:`BehaviorEnv` learns to act through: the action box, the per-robot
     observation and the thrusts an action gives (:class:`SteeringObservation`: SAE edits of
@@ -229,6 +243,9 @@ class BehaviorEnv:
         self.before_sim_step: Callable[[], None] | None = None
         """called before each simulator step of :meth:`advance` (the distillation records
         every step an edit is held for with it); None: nothing"""
+        self.record_terms = False
+        """True: :meth:`advance` also returns ``info["reward_terms"]``, the reward split
+        into its weighted parts ``[A]`` (:func:`reward_parts`; the signal check reads it)"""
         self.params = control.initial_params(cfg.num_envs, cfg.num_drones)
         self.episode_return = torch.zeros(self.num_agents, device=self.device)
         # step's constant outputs, made once: ``info["truncated"]`` by ``done`` (read-only
@@ -272,6 +289,7 @@ class BehaviorEnv:
                              f"(agents, action values), got {tuple(params.shape)}")
         params = params.reshape(e, n, self.num_params)
         reward = collisions = None
+        parts: dict[str, torch.Tensor] = {}
         for _ in range(self.config.action_repeat):
             if self.before_sim_step is not None:
                 self.before_sim_step()
@@ -279,10 +297,13 @@ class BehaviorEnv:
             self.tick += 1
             state = self.sim.state
             hits = state.new_drone_collision.int() + state.new_obstacle_collision.int()
-            gained = steering_reward(self.behavior.task_reward(state, self.context), hits,
-                                     self.weights)
+            terms = self.behavior.task_reward(state, self.context)
+            gained = steering_reward(terms, hits, self.weights)
             reward = gained if reward is None else reward + gained
             collisions = hits if collisions is None else collisions + hits
+            if self.record_terms:
+                for name, value in reward_parts(self.behavior, terms, hits, self.weights).items():
+                    parts[name] = parts.get(name, 0.0) + value.detach()
         reward = reward.reshape(self.num_agents)
         self.params = self.observation.next_params(params.detach())
         self.episode_return += reward.detach()
@@ -290,6 +311,8 @@ class BehaviorEnv:
         truncated = self._truncated[done]
         info: dict[str, Any] = {"truncated": truncated, "episodic_return": self._no_returns,
                                 "collisions": collisions.reshape(self.num_agents)}
+        if self.record_terms:
+            info["reward_terms"] = {k: v.reshape(self.num_agents) for k, v in parts.items()}
         if done:
             info["final_obs"] = self.observe()
             info["episodic_return"] = self.episode_return.clone()

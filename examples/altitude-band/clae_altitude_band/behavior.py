@@ -38,6 +38,7 @@ class AltitudeBandBehavior(Behavior):
     scenario = "o_random"
     head_dim = 6
     probe_metrics = ("altitude",)
+    task_term_names = ("band", "goal")
 
     def __init__(self, config: AltitudeBandConfig | None = None):
         """The behavior with ``config`` (default: the band [1, 2] m, ``w_band=2``,

@@ -70,6 +70,7 @@ class FormationBehavior(Behavior):
     scenario = "square_to_square"
     demo_scenarios = ("square_to_square", "random_to_square")
     head_dim = 3 + 3 + 3 + TEAMMATES * TEAMMATE_FEATURES + 1
+    task_term_names = ("formation_shape", "goal_share")
     probe_metrics = ("square_error", "teammate_spacing")
 
     def __init__(self, config: FormationConfig | None = None):

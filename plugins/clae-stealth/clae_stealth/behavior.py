@@ -81,6 +81,7 @@ class StealthBehavior(Behavior):
     name = "stealth"
     scenario = "cameras"
     head_dim = 3 + 3 + 3 + 9
+    task_term_names = ("camera_zone", "camera_margin", "goal_share")
     probe_metrics = ("lateral_motion", "heading_change", "goal_progress", "clearance",
                      "collision_risk")
 

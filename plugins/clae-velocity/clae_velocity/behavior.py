@@ -79,6 +79,7 @@ class VelocityBehavior(Behavior):
     name = "velocity"
     scenario = "o_random"
     head_dim = 9
+    task_term_names = ("velocity_tracking", "goal_share")
     probe_metrics = ("velocity_x", "velocity_y", "velocity_z", "speed")
 
     def __init__(self, config: VelocityConfig | None = None):
