@@ -26,7 +26,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile
 
-# mutmut over the numeric core with its fast tests (about 25 min on 2 cores)
+# mutmut over the numeric core with its fast tests (about 15 min on 2 cores)
 mutants: $(STAMP)
 	$(PY) -m pip install -q -e '.[mutation]'
 	$(PY) benchmarks/mutation_score.py

@@ -88,3 +88,17 @@ def checked_state(tensors: dict[str, torch.Tensor], expected: dict[str, torch.Te
                             f"{tuple(tensors[name].shape)}, but {config_note} needs "
                             f"{tuple(value.shape)}")
     return {name: tensors[name] for name in expected}
+
+
+def read_checkpoint(path: Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """The training state a ``--resume`` continues from; a file that is not one (cut off,
+    corrupt, another format) is a :class:`ClaeError` naming it and the way out."""
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as exc:  # truncated zip, bad pickle, not a torch file at all
+        raise ClaeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc}); "
+                        "run again without --resume to start fresh, or delete the file") from exc
+    if not isinstance(state, dict):
+        raise ClaeError(f"{path}: not a checkpoint (holds a {type(state).__name__}); run "
+                        "again without --resume to start fresh, or delete the file")
+    return state

@@ -14,10 +14,11 @@ from typing import Any
 import pluggy
 
 from clae_sdk import hookspecs
+from clae_sdk.errors import PLUGIN_FILTER
 from clae_sdk.registry import Registry
 
 ENTRY_POINT_GROUP = hookspecs.PROJECT
-ENV_VAR = "CLAE_PLUGINS"
+ENV_VAR = PLUGIN_FILTER
 
 pm = pluggy.PluginManager(hookspecs.PROJECT)
 pm.add_hookspecs(hookspecs)
@@ -45,8 +46,10 @@ def load_plugins() -> None:
         return
     _state["loaded"] = True
     allowed = _allowed()
+    installed: set[str] = set()
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         dist = ep.dist.name if ep.dist else ep.name
+        installed |= {ep.name, dist}
         if allowed is not None and ep.name not in allowed and dist not in allowed:
             continue
         if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
@@ -62,6 +65,11 @@ def load_plugins() -> None:
             _state["errors"].append(
                 f"plugin {ep.name!r} ({dist}): failed to load: {type(exc).__name__}: {exc}"
             )
+    unmatched = sorted((allowed or set()) - installed)
+    if unmatched:
+        _state["errors"].append(
+            f"{ENV_VAR}={os.environ[ENV_VAR]!r}: {', '.join(unmatched)} match(es) no installed "
+            f"plugin; installed: {', '.join(sorted(installed))}")
     _state["registry"] = None
 
 

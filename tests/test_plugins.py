@@ -98,6 +98,19 @@ def test_clae_plugins_env_var_restricts_loading():
     assert names == {"sae_standard", "edit_forms"}
 
 
+def test_a_plugin_filter_that_matches_nothing_is_named_where_it_bites():
+    out = _clae(["plugins"], {"CLAE_PLUGINS": "nosuch, velocity"})
+    assert out.returncode == 0, out.stderr
+    said = out.stdout + out.stderr
+    assert "CLAE_PLUGINS='nosuch, velocity': nosuch match(es) no installed plugin" in said
+    assert "installed: " in said and "clae-formation" in said
+    run = _clae(["eval", "--behavior", "formation", "--method", "base", "--episodes", "1"],
+                {"CLAE_PLUGINS": "nosuch"})
+    assert run.returncode != 0
+    assert "'formation' is not one of: (none registered) (CLAE_PLUGINS='nosuch' limits " \
+           "which plugins load)" in " ".join(run.stderr.split())
+
+
 def test_example_plugin_installed_through_entry_point_runs_in_a_process():
     out = _clae(["plugins", "--json"], {})
     listed = {p["name"]: p for p in json.loads(out.stdout)["plugins"]}

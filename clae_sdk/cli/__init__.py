@@ -19,6 +19,7 @@ from clae_sdk.cli import sae as sae_cmd
 from clae_sdk.cli import sim as sim_cmd
 from clae_sdk.cli import steer as steer_cmd
 from clae_sdk.cli import telemetry as telemetry_cmd
+from clae_sdk.cli.options import refuse_non_finite
 from clae_sdk.errors import ClaeError
 
 
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     for line in get_registry().errors:
         print(f"warning: {line}", file=sys.stderr)
     command = typer.main.get_command(app)
+    refuse_non_finite(command)
     try:
         result = command.main(args=argv, prog_name="clae", standalone_mode=False)
     except typer.TyperException as exc:  # usage errors (exit code 2) and other CLI errors

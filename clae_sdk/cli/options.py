@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -33,18 +35,24 @@ def parse_params(cls: type, pairs: list[str], option: str = "--param") -> dict[s
                 out[key] = raw.lower() in ("1", "true", "yes", "on")
             elif kind in (int, float, str):
                 out[key] = kind(raw)
+                if kind is float and not math.isfinite(out[key]):
+                    raise ValueError(raw)
             else:
                 out[key] = raw
         except ValueError:
-            raise typer.BadParameter(f"{pair!r}: {key} must be {kind.__name__}",
-                                     param_hint=option) from None
+            raise typer.BadParameter(f"{pair!r}: {key} must be a finite {kind.__name__}"
+                                     if kind is float else f"{pair!r}: {key} must be "
+                                     f"{kind.__name__}", param_hint=option) from None
     return out
 
 
 def check_choice(value: str, accepted: list[str], option: str) -> str:
     """Raise a one-line usage error unless ``value`` is one of ``accepted``."""
     if value not in accepted:
-        raise typer.BadParameter(f"{value!r} is not one of: {', '.join(accepted)}",
+        from clae_sdk.errors import plugin_filter_note
+
+        listed = ", ".join(accepted) or "(none registered)"
+        raise typer.BadParameter(f"{value!r} is not one of: {listed}{plugin_filter_note()}",
                                  param_hint=option)
     return value
 
@@ -64,3 +72,24 @@ def selected_latents(latents: str | None, probe: Path | None,
     if probe is not None:
         return probe_latents(probe), f"--probe {probe}"
     return None, "--latents"
+
+
+def refuse_non_finite(command: Any) -> None:
+    """Make every option and argument of ``command`` and its subcommands refuse a non-finite
+    number (``nan``, ``inf``: Python's ``float`` takes them) with a usage error naming it."""
+    for param in command.params:
+        param.process_value = _finite(param.process_value, param)
+    for sub in getattr(command, "commands", {}).values():
+        refuse_non_finite(sub)
+
+
+def _finite(process: Callable[..., Any], param: Any) -> Callable[..., Any]:
+    def checked(ctx: Any, value: Any) -> Any:
+        value = process(ctx, value)
+        values = value if isinstance(value, list | tuple) else [value]
+        bad = [v for v in values if isinstance(v, float) and not math.isfinite(v)]
+        if bad:
+            raise typer.BadParameter(f"{bad[0]!r} is not a finite number", ctx=ctx, param=param)
+        return value
+
+    return checked

@@ -21,6 +21,7 @@ from pathlib import Path
 import torch
 from safetensors.torch import load_file, save_file
 
+from clae_sdk.artifact_files import read_checkpoint
 from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.eval import evaluate_policy
 from clae_sdk.policies.attention import AttentionNavPolicy, AttentionPolicyConfig
@@ -137,7 +138,7 @@ def train_base_policy(run_dir: str | Path, cfg: BaseTrainConfig, resume: bool = 
     history: list[dict[str, float]] = []
     start = 0
     if resume and state_path.is_file():
-        state = torch.load(state_path, map_location=cfg.device, weights_only=False)
+        state = read_checkpoint(state_path, cfg.device)
         student.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         history, start = state["history"], state["iteration"] + 1

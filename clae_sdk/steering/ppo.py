@@ -35,6 +35,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from clae_sdk.artifact_files import read_checkpoint
 from clae_sdk.atomic import atomic_write, atomic_write_text
 from clae_sdk.device import resolve_device
 from clae_sdk.errors import ClaeError
@@ -224,7 +225,7 @@ def train_ppo(env: BatchedEnv, cfg: PPOConfig, run_dir: str | Path | None = None
     history: list[dict[str, float]] = []
     start, global_step = 0, 0
     if resume and ckpt_path is not None and ckpt_path.is_file():
-        state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        state = read_checkpoint(ckpt_path)
         _check_resumable(state["config"], cfg, ckpt_path)
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])

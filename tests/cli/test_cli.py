@@ -53,3 +53,18 @@ def test_bad_arguments_are_one_line_with_exit_2(tmp_path, capsys):
                  "--metric", "speed", "--out", "x.json", "--k", "0"]) == 2
     err = capsys.readouterr().err
     assert "--k" in err and err.strip().count("\n") == 0
+
+
+def test_non_finite_numbers_are_refused_naming_the_option(tmp_path, capsys):
+    cases = [(["eval", "--behavior", "velocity", "--method", "fixed-scalar", "--alpha", "nan"],
+              "'--alpha': nan is not a finite number"),
+             (["eval", "--behavior", "velocity", "--method", "base", "--seconds", "inf"],
+              "'--seconds': inf is not a finite number"),
+             (["steer", "train", "--sae", str(tmp_path), "--out", str(tmp_path / "o"),
+               "--ppo", "lr=nan"], "'lr=nan': lr must be a finite float"),
+             (["hw", "fly", "udp://127.0.0.1:19999", "--link-timeout", "inf"],
+              "'--link-timeout': inf is not a finite number")]
+    for args, message in cases:
+        assert main(args) == 2, args
+        assert message in " ".join(capsys.readouterr().err.split())
+    assert not (tmp_path / "o").exists()

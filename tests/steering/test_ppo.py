@@ -149,3 +149,19 @@ def test_reward_scale_changes_the_value_targets_but_not_the_logged_rewards():
     # the first rollout is the same (same seed, same initial policy): same raw rewards
     assert scaled[0]["step_reward"] == pytest.approx(plain[0]["step_reward"], rel=1e-6)
     assert scaled[0]["value_loss"] < plain[0]["value_loss"] / 10
+
+
+@pytest.mark.parametrize("content", [b"", b"not a checkpoint at all", b"PK\x03\x04cut off"])
+def test_a_corrupt_checkpoint_is_named_with_the_way_out(tmp_path, content):
+    cfg = dataclasses.replace(SMALL, total_steps=64 * 8 * 2, update_epochs=1)
+    (tmp_path / "checkpoint.pt").write_bytes(content)
+    with pytest.raises(ClaeError, match=r"checkpoint\.pt: not a readable checkpoint .*"
+                                        r"without --resume to start fresh, or delete the file"):
+        train_ppo(TargetEnv(), cfg, tmp_path, resume=True, progress=False)
+
+
+def test_a_checkpoint_that_holds_something_else_is_named(tmp_path):
+    cfg = dataclasses.replace(SMALL, total_steps=64 * 8 * 2, update_epochs=1)
+    torch.save([1, 2, 3], tmp_path / "checkpoint.pt")
+    with pytest.raises(ClaeError, match=r"not a checkpoint \(holds a list\)"):
+        train_ppo(TargetEnv(), cfg, tmp_path, resume=True, progress=False)
