@@ -161,7 +161,8 @@ def report(mutants: list[Mutant], entries: list[dict[str, str]], wall: float,
         HEADING, "",
         "mutmut 3 writes one small bug at a time into the numeric core (edits, probe, SAE, "
         "PPO's loss and GAE, the action heads, the simulator's step and contacts, the reward "
-        "template, the behaviors' task rewards and metrics; the list is "
+        "template and general metrics, the behaviors' task rewards, probe metrics and evaluation "
+        "metrics; the list is "
         "`benchmarks/mutation/pyproject.toml`) and runs the fast tests that reach the mutated "
         "function. Killed: a test failed (or timed out). Equivalent: a survivor that changes "
         "nothing observable, listed with its reason in `benchmarks/mutation/equivalent.toml`. "

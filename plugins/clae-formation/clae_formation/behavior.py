@@ -15,6 +15,7 @@ from clae_formation.geometry import (
     teammate_values,
     teammates,
 )
+from clae_formation.metrics import formation_errors
 from clae_formation.teacher import formation_nudge
 from clae_formation.terms import FormationShape, combine_shape
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
@@ -130,10 +131,5 @@ class FormationBehavior(Behavior):
                 "teammate_spacing": dist[..., :2].mean(-1)}
 
     def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
-        """Means over every recorded step and robot (m): ``formation_error`` is the group
-        square error ``E_G`` (every group counts once per step: groups are equal-sized),
-        ``neighbor_error``, ``radial_error`` and ``shape_error`` the others."""
-        out = {"formation_error": float(torch.as_tensor(record["group_error"]).double().mean())}
-        for name in ("neighbor_error", "radial_error", "shape_error"):
-            out[name] = float(torch.as_tensor(record[name]).double().mean())
-        return out
+        """Mean formation errors (m), :func:`~clae_formation.metrics.formation_errors`."""
+        return formation_errors(record)

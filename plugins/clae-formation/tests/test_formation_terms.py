@@ -64,3 +64,13 @@ def test_the_probe_metrics_are_the_record_columns_they_name():
         (name, (column,), text) for name, (column, text) in PROBES.items()]
     record = {"group_error": torch.tensor([0.5]), "teammate_spacing": torch.tensor([0.25])}
     assert [m.compute(record).tolist() for m, _ in metrics] == [[0.5], [0.25]]
+
+
+def test_the_formation_errors_are_the_record_columns_means():
+    from clae_formation.metrics import formation_errors
+
+    record = {"group_error": torch.tensor([0.1, 0.3]), "neighbor_error": torch.tensor([0.0, 1.0]),
+              "radial_error": torch.tensor([0.5, 0.5]), "shape_error": torch.tensor([2.0, 4.0])}
+    assert formation_errors(record) == pytest.approx({
+        "formation_error": 0.2, "neighbor_error": 0.5, "radial_error": 0.5,
+        "shape_error": 3.0})

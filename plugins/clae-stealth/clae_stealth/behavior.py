@@ -14,6 +14,7 @@ from clae_sdk.sim.cameras import exposure
 from clae_sdk.sim.params import SimConfig
 from clae_stealth import motion
 from clae_stealth.cameras import GRID_STEP, zone_grid
+from clae_stealth.metrics import watch_metrics
 from clae_stealth.teacher import CYLINDER_CLEARANCE, RouteMaps, route_maps, routed_nudge
 from clae_stealth.terms import MarginPenalty, ZonePenalty
 
@@ -143,11 +144,5 @@ class StealthBehavior(Behavior):
                 "collision_risk": motion.collision_risk(state)}
 
     def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
-        """``watchability``: robot-camera visibility events per episode, summed over
-        robots, cameras and steps (the mean of ``watch_events``: a row's exposures times
-        the robots and steps of an episode); ``exposure_rate``: the share of robot-steps
-        seen by at least one camera; ``camera_exposure``: mean cameras seeing a robot."""
-        seen = torch.as_tensor(record["exposures"]).double()
-        return {"watchability": float(torch.as_tensor(record["watch_events"]).double().mean()),
-                "exposure_rate": float((seen > 0).double().mean()),
-                "camera_exposure": float(seen.mean())}
+        """Watchability and exposure, :func:`~clae_stealth.metrics.watch_metrics`."""
+        return watch_metrics(record)

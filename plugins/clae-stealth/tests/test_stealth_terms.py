@@ -56,3 +56,12 @@ def test_exposure_is_strictly_in_front_and_strictly_inside_the_radius():
     pos = torch.tensor([[[0.0, 1.0, 1.0], [2.5, 0.0, 1.0], [2.4, 0.0, 1.0]]])
     # on the camera's edge line, on its arc, just inside
     assert exposure(pos, CAMERA, 2.5)[0, :, 0].tolist() == [False, False, True]
+
+
+def test_watchability_is_the_mean_of_the_scaled_events_and_exposure_the_seen_share():
+    from clae_stealth.metrics import watch_metrics
+
+    record = {"exposures": torch.tensor([0.0, 2.0, 1.0, 0.0]),
+              "watch_events": torch.tensor([0.0, 20.0, 10.0, 0.0])}
+    assert watch_metrics(record) == pytest.approx({"watchability": 7.5, "exposure_rate": 0.5,
+                                                   "camera_exposure": 0.75})

@@ -11,6 +11,7 @@ import torch
 from clae_sdk.interfaces import Behavior, GoalShare, start_distance
 from clae_sdk.policies.expert import ExpertPilot
 from clae_velocity.cbf import CBFConfig
+from clae_velocity.metrics import velocity_errors
 from clae_velocity.reference import ReferenceConfig, ReferencePlan, plan_world, reference_velocity
 from clae_velocity.tracking import VelocityTracking
 
@@ -140,15 +141,8 @@ class VelocityBehavior(Behavior):
         return {"velocity": state.vel, "reference_velocity": context.reference_velocity(state)}
 
     def metrics(self, record: Mapping[str, torch.Tensor]) -> dict[str, float]:
-        """Mean velocity error (m/s) over every recorded step and robot: ``velocity_error``
-        is the mean of ``|v - v*|_2``, ``velocity_error_{x,y,z}`` the mean per-axis ``|.|``."""
-        v = torch.as_tensor(record["velocity"]).double()
-        ref = torch.as_tensor(record["reference_velocity"]).double()
-        err = (v - ref).reshape(-1, 3)
-        out = {"velocity_error": float(err.norm(dim=-1).mean())}
-        for k, axis in enumerate("xyz"):
-            out[f"velocity_error_{axis}"] = float(err[:, k].abs().mean())
-        return out
+        """Mean velocity errors (m/s), :func:`~clae_velocity.metrics.velocity_errors`."""
+        return velocity_errors(record)
 
 
 def _subworld(world: Any, ids: torch.Tensor) -> Any:

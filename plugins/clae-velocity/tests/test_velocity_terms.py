@@ -25,3 +25,16 @@ def test_the_four_probe_metrics_read_each_axis_and_the_speed():
     values = [m.compute(record).tolist() for m in metrics]
     assert values == [[3.0, 1.0], [4.0, 0.0], [12.0, 0.0], [13.0, 1.0]]
     assert all(m.columns == ("velocity",) for m in metrics)
+
+
+def test_the_velocity_errors_are_means_of_the_norm_and_of_each_axis():
+    from clae_velocity.metrics import velocity_errors
+
+    record = {"velocity": torch.tensor([[3.0, 4.0, 0.0], [1.0, 1.0, 1.0]]),
+              "reference_velocity": torch.tensor([[0.0, 0.0, 0.0], [1.0, 3.0, -1.0]])}
+    errors = velocity_errors(record)  # errors (3, 4, 0) and (0, -2, 2)
+    assert errors == pytest.approx({"velocity_error": (5.0 + 8 ** 0.5) / 2,
+                                    "velocity_error_x": 1.5, "velocity_error_y": 3.0,
+                                    "velocity_error_z": 1.0})
+    batched = {k: v.view(1, 2, 3) for k, v in record.items()}  # [T, N, 3] records too
+    assert velocity_errors(batched) == pytest.approx(errors)
