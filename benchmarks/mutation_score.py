@@ -15,12 +15,13 @@ mutated code from ``mutants/``) cannot reach them, so the run happens in a stagi
 Writes the score, the per-module counts, every non-equivalent survivor and every
 equivalent mutant to the "Mutation score" section of docs/benchmarks.md.
 
-    python benchmarks/mutation_score.py [--jobs 2] [--resume] [--no-doc]
+    python benchmarks/mutation_score.py [--jobs 2] [--resume] [--report] [--no-doc]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import shutil
@@ -203,13 +204,23 @@ def main() -> None:
     parser.add_argument("--resume", action="store_true",
                         help="keep build/mutation/mutants and its results: mutmut then tests "
                              "only the mutants of functions that changed")
+    parser.add_argument("--report", action="store_true",
+                        help="only rewrite the section from the last run's results (after an "
+                             "edit of equivalent.toml)")
     parser.add_argument("--no-doc", action="store_true", help="print, do not write the doc")
     args = parser.parse_args()
-    if not args.resume:
-        shutil.rmtree(STAGE, ignore_errors=True)
-    STAGE.mkdir(parents=True, exist_ok=True)
-    stage()
-    wall = run_mutmut(args.jobs)
+    wall_file = STAGE / "wall_seconds.json"
+    if args.report:
+        if not wall_file.is_file():
+            sys.exit(f"{wall_file}: no finished run to report on; run without --report first")
+        wall = json.loads(wall_file.read_text())["seconds"]
+    else:
+        if not args.resume:
+            shutil.rmtree(STAGE, ignore_errors=True)
+        STAGE.mkdir(parents=True, exist_ok=True)
+        stage()
+        wall = run_mutmut(args.jobs)
+        wall_file.write_text(json.dumps({"seconds": wall}) + "\n")
     section, score = report(collect(), load_equivalents(), wall, args.jobs)
     publish(section, HEADING, None if args.no_doc else DOC)
     print(f"mutation score {score:.1f} %")
