@@ -4,8 +4,12 @@
 #   make target WEIGHTS=DIR [BUILD=DIR]  core + app against stubs/ with the Crazyflie flags
 #   make bench  WEIGHTS=DIR BENCH_INPUTS=DIR [BUILD=DIR]  Cortex-M4 ELF for qemu-system-arm
 #   make headers-check WEIGHTS=DIR CRAZYFLIE_BASE=DIR  the app against the real firmware headers
+#   make cf2 CRAZYFLIE_BASE=DIR [WEIGHTS=DIR]  the real firmware: the out-of-tree app built
+#        and linked into crazyflie-firmware -> app/build/cf2.bin (WEIGHTS: app/weights)
 #
 # WEIGHTS is the directory `clae export firmware --out` wrote (it holds clae_weights.h).
+# Every path here derives from this Makefile's directory, so `make -C firmware ...` works
+# from any directory; relative WEIGHTS / CRAZYFLIE_BASE are taken from firmware/.
 
 BUILD ?= build
 WEIGHTS ?= $(BUILD)/weights
@@ -27,7 +31,7 @@ ARM_CFLAGS := $(ARCH) -Os -g3 -fno-math-errno -mfp16-format=ieee -DARM_MATH_CM4 
   -D__FPU_PRESENT=1 -DSTM32F4XX -DSTM32F40_41xxx -DHSE_VALUE=8000000 \
   -ffunction-sections -fdata-sections $(WARN)
 
-.PHONY: host target bench headers-check clean
+.PHONY: host target bench headers-check cf2 clean
 
 host: $(BUILD)/libclae_host.so
 
@@ -86,6 +90,19 @@ headers-check:
 	    -DCONFIG_CONTROLLER_OOT=1 -DCONFIG_APP_ENABLE=1 -Wmissing-braces \
 	    -I$(BUILD)/headers-check $(addprefix -I$(CRAZYFLIE_BASE)/,$(CF_INCLUDES)) \
 	    -I$(HERE)core -I$(WEIGHTS) -fsyntax-only $$f || exit 1; done
+
+# The real build (app/Makefile, the firmware's tools/make/oot.mk): cf2_defconfig, app-config
+# merged, the whole firmware with the app compiled and linked under the firmware's flags.
+CF2_WEIGHTS := $(if $(filter command line environment override,$(origin WEIGHTS)),$(WEIGHTS),$(HERE)app/weights)
+
+cf2:
+	@test -n "$(CRAZYFLIE_BASE)" || \
+	  (echo "make cf2: set CRAZYFLIE_BASE=/path/to/crazyflie-firmware (a checkout with its submodules; firmware/README.md)"; exit 1)
+	@test -f $(abspath $(CRAZYFLIE_BASE))/tools/make/oot.mk || \
+	  (echo "make cf2: CRAZYFLIE_BASE=$(abspath $(CRAZYFLIE_BASE)) is not a crazyflie-firmware checkout (no tools/make/oot.mk)"; exit 1)
+	@test -f $(abspath $(CF2_WEIGHTS))/clae_weights.h || \
+	  (echo "make cf2: $(abspath $(CF2_WEIGHTS))/clae_weights.h is missing: run \`clae export firmware --bundle RUN_DIR --out DIR\` and pass WEIGHTS=DIR"; exit 1)
+	$(MAKE) -C $(HERE)app cf2 CRAZYFLIE_BASE=$(abspath $(CRAZYFLIE_BASE)) CLAE_WEIGHTS=$(abspath $(CF2_WEIGHTS))
 
 clean:
 	rm -rf $(BUILD)

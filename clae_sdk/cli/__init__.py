@@ -3,27 +3,27 @@
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
-import typer
-
-from clae_sdk.cli import base as base_cmd
-from clae_sdk.cli import collect as collect_cmd
-from clae_sdk.cli import demo as demo_cmd
-from clae_sdk.cli import eval as eval_cmd
-from clae_sdk.cli import export as export_cmd
-from clae_sdk.cli import plugins as plugins_cmd
-from clae_sdk.cli import probe as probe_cmd
-from clae_sdk.cli import reproduce as reproduce_cmd
-from clae_sdk.cli import runfile as runfile_cmd
-from clae_sdk.cli import sae as sae_cmd
-from clae_sdk.cli import sim as sim_cmd
-from clae_sdk.cli import steer as steer_cmd
-from clae_sdk.cli import telemetry as telemetry_cmd
-from clae_sdk.cli.options import refuse_non_finite
-from clae_sdk.errors import ClaeError
+if TYPE_CHECKING:  # the commands are imported when the app is made: see run()
+    import typer
 
 
 def _add_builtin_commands(app: typer.Typer) -> None:
+    from clae_sdk.cli import base as base_cmd
+    from clae_sdk.cli import collect as collect_cmd
+    from clae_sdk.cli import demo as demo_cmd
+    from clae_sdk.cli import eval as eval_cmd
+    from clae_sdk.cli import export as export_cmd
+    from clae_sdk.cli import plugins as plugins_cmd
+    from clae_sdk.cli import probe as probe_cmd
+    from clae_sdk.cli import reproduce as reproduce_cmd
+    from clae_sdk.cli import runfile as runfile_cmd
+    from clae_sdk.cli import sae as sae_cmd
+    from clae_sdk.cli import sim as sim_cmd
+    from clae_sdk.cli import steer as steer_cmd
+    from clae_sdk.cli import telemetry as telemetry_cmd
+
     app.command("plugins")(plugins_cmd.plugins)
     app.add_typer(sae_cmd.app, name="sae")
     app.command("collect")(collect_cmd.collect)
@@ -42,6 +42,8 @@ def _add_builtin_commands(app: typer.Typer) -> None:
 
 def make_app() -> typer.Typer:
     """A fresh typer app with the built-in commands and every plugin's commands."""
+    import typer
+
     from clae_sdk.plugins import get_registry, pm
 
     app = typer.Typer(
@@ -70,8 +72,17 @@ def make_app() -> typer.Typer:
     return app
 
 
+INTERRUPTED = 130
+"""The exit code of a command stopped by Ctrl-C."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; usage and input errors are one line on stderr with exit code 2."""
+    import typer
+
+    from clae_sdk.cli.options import refuse_non_finite
+    from clae_sdk.cli.outputs import guard_outputs, interrupted_message
+    from clae_sdk.errors import ClaeError
     from clae_sdk.plugins import get_registry
 
     app = make_app()
@@ -79,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"warning: {line}", file=sys.stderr)
     command = typer.main.get_command(app)
     refuse_non_finite(command)
+    guard_outputs(command)
     try:
         result = command.main(args=argv, prog_name="clae", standalone_mode=False)
     except typer.TyperException as exc:  # usage errors (exit code 2) and other CLI errors
@@ -92,12 +104,27 @@ def main(argv: list[str] | None = None) -> int:
     except ClaeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except typer.Abort:
-        print("aborted", file=sys.stderr)
-        return 130
+    except (typer.Abort, KeyboardInterrupt):
+        result = INTERRUPTED
+    if result == INTERRUPTED:  # Ctrl-C (typer returns its exit code 130)
+        print(interrupted_message(sys.argv[1:] if argv is None else argv), file=sys.stderr)
     return result if isinstance(result, int) else 0
+
+
+def _emergency_stop(argv: list[str]) -> int | None:
+    """``clae hw stop ...`` (not its ``--help``): the hardware bridge's emergency stop,
+    before anything heavy (torch, the commands, typer) is imported; None: not that, or
+    the bridge is not installed (typer's path then)."""
+    if argv[:2] != ["hw", "stop"] or {"-h", "--help"} & set(argv[2:]):
+        return None
+    try:
+        from clae_hw.estop import main as stop_main
+    except ImportError:
+        return None
+    return stop_main(argv[2:])
 
 
 def run() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    code = _emergency_stop(sys.argv[1:])
+    sys.exit(main() if code is None else code)

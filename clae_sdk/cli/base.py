@@ -18,7 +18,7 @@ _DEFAULTS = BaseTrainConfig()
 
 @app.command()
 def train(
-    out: Annotated[Path, typer.Option(help="Run directory.")] = Path("runs/base"),
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Run directory.")] = Path("runs/base"),
     seed: int = _DEFAULTS.seed,
     iterations: Annotated[int, typer.Option(min=1)] = _DEFAULTS.iterations,
     envs: Annotated[int, typer.Option(min=1, help="Parallel worlds per rollout.")] = _DEFAULTS.envs,

@@ -9,7 +9,8 @@ import typer
 
 
 def collect(
-    out: Annotated[Path, typer.Option(help="Output activation dataset (.safetensors).")],
+    out: Annotated[Path, typer.Option(
+        metavar="FILE", help="Output activation dataset (.safetensors).")],
     policy: Annotated[str, typer.Option(help="Registered policy name or checkpoint dir.")] = "base",
     scenario: Annotated[str, typer.Option(help="Registered scenario.")] = "o_random",
     steps: Annotated[int, typer.Option(min=1, help="Control steps per env.")] = 1500,

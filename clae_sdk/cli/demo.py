@@ -14,6 +14,7 @@ def demo(
     behavior: Annotated[str, typer.Argument(
         help="Behavior with shipped artifacts (velocity, formation, stealth).")] = "velocity",
     out: Annotated[Path | None, typer.Option(
+        metavar="DIR",
         help="Where the pictures and metrics go (default: demo_out/BEHAVIOR).")] = None,
     episodes: Annotated[int, typer.Option(min=1, help="Deterministic episodes per method.")
                         ] = 32,

@@ -91,14 +91,15 @@ def evaluate(
     sweep_episodes: Annotated[int, _option(
         "Episodes per value when sweeping alpha or eta (worlds of seed + 1).", min=1)
     ] = SWEEP_EPISODES,
-    out: Annotated[Path | None, _option("Also write the JSON result here (for --table).")
-                   ] = None,
+    out: Annotated[Path | None, _option("Also write the JSON result here (for --table).",
+                                        metavar="FILE")] = None,
     table: Annotated[list[Path] | None, _option(
         "Print and save the results table ((a) velocity, (b) formation, (c) stealth) from "
         "result JSON files or directories (repeatable).")
     ] = None,
     table_out: Annotated[Path | None, _option(
-        "Where --table writes STEM.md and STEM.json (default: DIR/table_<letter>).")] = None,
+        "Where --table writes STEM.md and STEM.json (default: DIR/table_<letter>).",
+        metavar="STEM")] = None,
     *,
     telemetry: TelemetryOptions,
 ) -> None:

@@ -20,7 +20,7 @@ def firmware(
     bundle: Annotated[Path, typer.Option(
         help="Run directory (policy/, sae/ or the SAE steer/steer_config.json names, "
              "probe.json, steer/) or a shipped artifact.")],
-    out: Annotated[Path, typer.Option(help="Directory for clae_weights.h.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Directory for clae_weights.h.")],
 ) -> None:
     """Write OUT/clae_weights.h: static const float weights, sizes and a source hash."""
     from clae_sdk.export import export_firmware

@@ -17,7 +17,8 @@ __all__ = ["metric_values", "probe"]
 def probe(
     activations: Annotated[Path, typer.Option(help="Activation dataset (.safetensors).")],
     sae: Annotated[Path, typer.Option(help="SAE directory.")],
-    out: Annotated[Path, typer.Option(help="Where to write the probe result JSON.")],
+    out: Annotated[Path, typer.Option(
+        metavar="FILE", help="Where to write the probe result JSON.")],
     metric: Annotated[list[str] | None, typer.Option(
         help="Probe metric or column, repeatable (default: the behavior's).")] = None,
     behavior: Annotated[str | None, typer.Option(

@@ -37,7 +37,7 @@ def _print_report(report: dict[str, float], as_json: bool) -> None:
 @app.command()
 def train(
     activations: Activations,
-    out: Annotated[Path, typer.Option(help="Output directory for the SAE.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Output directory for the SAE.")],
     architecture: Annotated[str, typer.Option(help="Registered SAE basis.")
                             ] = DEFAULT_ARCHITECTURE,
     d_sae: Annotated[int, typer.Option(help="Number of latents.")] = DEFAULT_D_SAE,

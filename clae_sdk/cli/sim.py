@@ -25,7 +25,7 @@ def run(
         help="A registered policy (base, expert, hover, random) or a checkpoint dir.")] = "hover",
     episodes: Annotated[int, typer.Option(min=1, help="Episodes, simulated as one batch.")] = 1,
     seed: Annotated[int, typer.Option(help="World and noise seed.")] = 0,
-    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("sim_out"),
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Output directory.")] = Path("sim_out"),
     gif: Annotated[bool, typer.Option(help="Also write an animated GIF per episode.")] = False,
     seconds: Annotated[float, typer.Option(min=0.01, help="Episode length (s).")] = 15.0,
     drones: Annotated[int, typer.Option(min=1, help="Drones per world.")] = 8,

@@ -22,7 +22,8 @@ def _group() -> None:
 @app.command()
 def train(
     sae: Annotated[Path, typer.Option(help="SAE directory.")],
-    out: Annotated[Path, typer.Option(help="Run directory (scalars, checkpoint, actor).")],
+    out: Annotated[Path, typer.Option(
+        metavar="DIR", help="Run directory (scalars, checkpoint, actor).")],
     latents: Annotated[str | None, typer.Option(
         help="Selected latent indices, e.g. 3,17,42.")] = None,
     probe: Annotated[Path | None, typer.Option(
@@ -107,7 +108,7 @@ def curves(
     runs: Annotated[list[str], typer.Argument(
         help="Steering run directories (with scalars.csv and steer_config.json), each as "
              "DIR or LABEL=DIR (default label: the name of DIR's parent).")],
-    out: Annotated[Path, typer.Option(help="PNG to write.")],
+    out: Annotated[Path, typer.Option(metavar="FILE", help="PNG to write.")],
     title: Annotated[str, typer.Option(help="Figure title.")] = "learning curves",
 ) -> None:
     """Draw the learning curves of RUNS in one figure: episodic return against simulator
@@ -135,6 +136,7 @@ def curves(
 def diagnose(
     file: Annotated[Path, typer.Argument(help="Run file (TOML).", metavar="RUN.toml")],
     out: Annotated[Path | None, typer.Option(
+        metavar="DIR",
         help="Run directory (overrides \\[run] out): where its SAE and probe are, or go.")
     ] = None,
     rollouts: Annotated[int, typer.Option(

@@ -1,4 +1,4 @@
-"""``clae telemetry watch|record|replay|plot|serve``: live swarm telemetry over zenoh."""
+"""``clae telemetry watch|record|replay|plot|serve|router``: live swarm telemetry over zenoh."""
 
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from clae_sdk.telemetry.options import (
     ListenOption,
     ScoutingOption,
     ZenohConfigOption,
+    ZenohModeOption,
     check_run_option,
     zenoh_options,
 )
@@ -31,7 +32,8 @@ from clae_sdk.telemetry.session import listening_endpoints
 from clae_sdk.telemetry.snapshot import SwarmSnapshot
 from clae_sdk.telemetry.subscriber import TelemetrySubscriber
 
-app = typer.Typer(help="Watch, record, replay, plot and serve live swarm telemetry (zenoh).",
+app = typer.Typer(help="Watch, record, replay, plot and serve live swarm telemetry (zenoh), "
+                  "or run a zenoh router that links them.",
                   no_args_is_help=True)
 
 RunOption = Annotated[str, typer.Option("--run", help="Run name to follow ('*': every run).")]
@@ -40,17 +42,29 @@ DurationOption = Annotated[float | None, typer.Option(
 EnvOption = Annotated[int, typer.Option("--env", min=0, help="Env index to show.")]
 
 
+def print_endpoints(session, connect: list[str] | None = None) -> list[str]:
+    """Print ``zenoh: listening on <locators>`` (what the session really listens on: port 0
+    resolved, ``[::]``/``0.0.0.0`` expanded) and the endpoints it connects to, on stderr."""
+    endpoints = listening_endpoints(session)
+    if endpoints:
+        print(f"zenoh: listening on {' '.join(endpoints)}", file=sys.stderr, flush=True)
+    else:
+        print("zenoh: listening on no endpoint", file=sys.stderr, flush=True)
+    if connect:
+        print(f"zenoh: connecting to {' '.join(connect)}", file=sys.stderr, flush=True)
+    return endpoints
+
+
 @contextmanager
 def _subscriber(run: str, config: Path | None, connect: list[str] | None,
-                listen: list[str] | None, scouting: bool) -> Iterator[TelemetrySubscriber]:
+                listen: list[str] | None, scouting: bool,
+                mode: str | None = None) -> Iterator[TelemetrySubscriber]:
     """A subscriber on a fresh session; prints the endpoints it listens on (port 0 resolved)."""
     check_run_option(run, wildcard=True)
-    options = zenoh_options(config, connect, listen, scouting)
+    options = zenoh_options(config, connect, listen, scouting, mode=mode, adminspace=True)
     sub = TelemetrySubscriber.open(options, run, queue_size=0)  # callbacks only
     try:
-        if listen:
-            endpoints = " ".join(listening_endpoints(sub.session))
-            print(f"zenoh: listening on {endpoints}", file=sys.stderr, flush=True)
+        print_endpoints(sub.session, connect)
         yield sub
     finally:
         sub.close()
@@ -58,10 +72,10 @@ def _subscriber(run: str, config: Path | None, connect: list[str] | None,
 
 @contextmanager
 def _live_snapshot(run: str, zenoh_config: Path | None, connect: list[str] | None,
-                   listen: list[str] | None, scouting: bool):
+                   listen: list[str] | None, scouting: bool, mode: str | None = None):
     """A subscriber feeding a :class:`SwarmSnapshot`, primed with the retained world/config."""
     snapshot = SwarmSnapshot()
-    with _subscriber(run, zenoh_config, connect, listen, scouting) as sub:
+    with _subscriber(run, zenoh_config, connect, listen, scouting, mode) as sub:
         sub.on_message(snapshot.update)
         sub.fetch_retained()
         yield snapshot, sub
@@ -113,9 +127,11 @@ def watch(
     connect: ConnectOption = None,
     listen: ListenOption = None,
     scouting: ScoutingOption = True,
+    zenoh_mode: ZenohModeOption = None,
 ) -> None:
     """Show a live table of every robot: position, speed, goal distance, edit, collisions."""
-    with _live_snapshot(run, zenoh_config, connect, listen, scouting) as (snapshot, sub):
+    feed = _live_snapshot(run, zenoh_config, connect, listen, scouting, zenoh_mode)
+    with feed as (snapshot, sub):
         if as_json:
             _wait(duration)
         else:
@@ -136,12 +152,13 @@ def record(
     connect: ConnectOption = None,
     listen: ListenOption = None,
     scouting: ScoutingOption = True,
+    zenoh_mode: ZenohModeOption = None,
 ) -> None:
     """Append every message to OUT, one flushed JSON line per message."""
     from clae_sdk.telemetry.recorder import TelemetryRecorder
 
     with TelemetryRecorder(out) as recorder:
-        with _subscriber(run, zenoh_config, connect, listen, scouting) as sub:
+        with _subscriber(run, zenoh_config, connect, listen, scouting, zenoh_mode) as sub:
             sub.on_message(recorder.write)
             sub.fetch_retained()
             print(f"recording to {out}", file=sys.stderr, flush=True)
@@ -163,6 +180,7 @@ def replay(
     connect: ConnectOption = None,
     listen: ListenOption = None,
     scouting: ScoutingOption = True,
+    zenoh_mode: ZenohModeOption = None,
 ) -> None:
     """Republish a recording with its recorded timing (scaled by --speed)."""
     from clae_sdk.telemetry.recorder import read_recording
@@ -172,8 +190,10 @@ def replay(
         raise ClaeError(f"{file}: no such recording")
     if run is not None:
         check_run_option(run)
-    session = zenoh_options(zenoh_config, connect, listen, scouting).open()
+    session = zenoh_options(zenoh_config, connect, listen, scouting, mode=zenoh_mode,
+                            adminspace=True).open()
     try:
+        print_endpoints(session, connect)
         count = replay_messages(session, read_recording(file), speed=speed, run=run, delay=delay)
     finally:
         session.close()
@@ -207,11 +227,17 @@ def serve(
     connect: ConnectOption = None,
     listen: ListenOption = None,
     scouting: ScoutingOption = True,
+    zenoh_mode: ZenohModeOption = None,
 ) -> None:
-    """Serve a live top-down view of the swarm to a browser."""
+    """Serve a live top-down view of the swarm to a browser.
+
+    Prints the zenoh endpoints it listens on and the page's address. A robot is alive while
+    one of its records arrived in the last 2 s; its rate is measured from its step counter
+    over the last 2 s."""
     from clae_sdk.telemetry.server import TelemetryServer
 
-    with _live_snapshot(run, zenoh_config, connect, listen, scouting) as (snapshot, sub):
+    feed = _live_snapshot(run, zenoh_config, connect, listen, scouting, zenoh_mode)
+    with feed as (snapshot, sub):
 
         def extra() -> dict[str, int]:
             return {"invalid": sub.stats.invalid}
@@ -219,3 +245,31 @@ def serve(
         with TelemetryServer(snapshot, host=host, port=port, env=env, extra=extra) as server:
             print(f"serving the live view on {server.url}", file=sys.stderr, flush=True)
             _wait(duration)
+
+
+@app.command()
+def router(
+    listen: ListenOption = None,
+    connect: ConnectOption = None,
+    zenoh_config: ZenohConfigOption = None,
+    scouting: ScoutingOption = True,
+    duration: DurationOption = None,
+) -> None:
+    """Run a zenoh router (mode "router") that links the publishers and subscribers that
+    connect to it (--connect ENDPOINT) until Ctrl-C.
+
+    Join it in client mode (--zenoh-mode client); a peer works when what it talks to is a
+    client (the router does not forward between two peers). Without --listen it listens
+    on zenoh's router default, tcp/[::]:7447."""
+    options = zenoh_options(zenoh_config, connect, listen, scouting, mode="router",
+                            adminspace=True)
+    session = options.open()
+    try:
+        endpoints = print_endpoints(session, connect)
+        hint = f" (--connect {endpoints[0]})" if endpoints else ""
+        print(f"zenoh router {session.zid()} running: connect publishers and subscribers to "
+              f"it{hint}; Ctrl-C to stop", file=sys.stderr, flush=True)
+        _wait(duration)
+    finally:
+        session.close()
+    print("zenoh router stopped", file=sys.stderr, flush=True)

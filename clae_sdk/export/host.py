@@ -78,6 +78,7 @@ class HostCore:
         L.clae_host_swarm_reset_robot.argtypes = [ctypes.c_int]
         L.clae_host_swarm_hear_all.argtypes = [ctypes.c_int, _F, _F, ctypes.c_uint32]
         L.clae_host_swarm_set_tick.argtypes = [ctypes.c_int, ctypes.c_uint32]
+        L.clae_host_swarm_set_memory.argtypes = [ctypes.c_int, ctypes.c_uint32, _F, _F]
         L.clae_host_robot_step.argtypes = [ctypes.c_int] + [_F] * 6 + [
             ctypes.c_uint32, ctypes.c_int] + [_F] * 6 + [_I, _I]
         L.clae_host_robot_step.restype = ctypes.c_uint32
@@ -181,6 +182,11 @@ class HostCore:
     def set_tick(self, i: int, tick: int) -> None:
         """Robot i's steered-step counter (the actor acts when tick % action_repeat == 0)."""
         self.lib.clae_host_swarm_set_tick(i, tick)
+
+    def set_memory(self, i: int, tick: int, params, held) -> None:
+        """Robot i's steering memory: its tick, the params its next observation shows and
+        the params it holds (``[P]`` each), e.g. to resume it after a refused step."""
+        self.lib.clae_host_swarm_set_memory(i, tick, f32(params), f32(held))
 
     def _outputs(self, n: int) -> dict[str, np.ndarray]:
         d = self.dims

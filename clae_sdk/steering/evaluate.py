@@ -21,7 +21,7 @@ from clae_sdk.eval import DEFAULT_BATCH, DEFAULT_SEED, EpisodeDriver, run_episod
 from clae_sdk.sim.core import Simulator
 from clae_sdk.steering.methods import SteeringMethod
 from clae_sdk.steering.streaming import DEFAULT_BLOCK_STEPS, StreamingBehaviorMetrics
-from clae_sdk.telemetry.sim_stream import SimTelemetry
+from clae_sdk.telemetry.sim_stream import SimTelemetry, edit_stream_of
 
 
 class MethodDriver(EpisodeDriver):
@@ -71,6 +71,8 @@ def evaluate_method(method: SteeringMethod, behavior: str | Behavior, episodes: 
     scenario = scenario or behavior.scenario
     metrics = StreamingBehaviorMetrics(behavior, block_steps)
     driver = MethodDriver(method, behavior, seed, metrics)
+    if telemetry is not None and telemetry.edit is None:  # stream the method's edit too
+        telemetry.edit = edit_stream_of(method)
     general = run_episodes(driver, scenario, episodes, seed, batch, num_drones,
                            episode_seconds, device, progress, telemetry,
                            label=f"{method.name} on {behavior.name}/{scenario}")

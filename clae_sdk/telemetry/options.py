@@ -40,13 +40,23 @@ ListenOption = Annotated[list[str] | None, typer.Option(
 ScoutingOption = Annotated[bool, typer.Option(
     "--scouting/--no-scouting", help="Find peers by multicast and gossip scouting.",
     rich_help_panel=PANEL)]
+ZENOH_MODES = ("peer", "client")
+ZenohModeOption = Annotated[str | None, typer.Option(
+    "--zenoh-mode", help="Zenoh mode: peer (default) or client (through a router: "
+    "'clae telemetry router').", metavar="peer|client", rich_help_panel=PANEL)]
 
 
 def zenoh_options(config: Path | None, connect: list[str] | None, listen: list[str] | None,
-                  scouting: bool = True) -> ZenohOptions:
-    """The :class:`ZenohOptions` of the shared zenoh flags."""
+                  scouting: bool = True, *, mode: str | None = None,
+                  adminspace: bool = False) -> ZenohOptions:
+    """The :class:`ZenohOptions` of the shared zenoh flags (``mode``, ``adminspace``: as
+    :class:`ZenohOptions` takes them); ``ClaeError`` naming ``--zenoh-mode`` for a mode
+    other than peer, client or router."""
+    if mode is not None and mode not in (*ZENOH_MODES, "router"):
+        raise ClaeError(f"--zenoh-mode {mode!r}: use one of {', '.join(ZENOH_MODES)}")
     return ZenohOptions(config_file=config, connect=list(connect or []),
-                        listen=list(listen or []), scouting=scouting)
+                        listen=list(listen or []), scouting=scouting, mode=mode,
+                        adminspace=adminspace)
 
 
 def check_run_option(run: str, wildcard: bool = False) -> str:
@@ -96,6 +106,7 @@ _FLAGS = {
     "zenoh_connect": (ConnectOption, None),
     "zenoh_listen": (ListenOption, None),
     "zenoh_scouting": (ScoutingOption, True),
+    "zenoh_mode": (ZenohModeOption, None),
     "telemetry_encoding": (Annotated[str, typer.Option(
         "--telemetry-encoding", help="Payload encoding: json or binary.",
         rich_help_panel=PANEL)], "json"),
@@ -109,8 +120,8 @@ _FLAGS = {
 def with_telemetry_options(command: Callable[..., Any]) -> Callable[..., Any]:
     """Decorate a typer command that takes ``telemetry: TelemetryOptions`` so it gets the
     flags ``--telemetry/--no-telemetry``, ``--run``, ``--zenoh-config``, ``--connect``,
-    ``--listen``, ``--scouting/--no-scouting``, ``--telemetry-encoding`` and
-    ``--telemetry-rate`` instead."""
+    ``--listen``, ``--scouting/--no-scouting``, ``--zenoh-mode``, ``--telemetry-encoding``
+    and ``--telemetry-rate`` instead."""
     signature = inspect.signature(command, eval_str=True)
     if "telemetry" not in signature.parameters:
         raise TypeError(f"{command.__name__} needs a 'telemetry: TelemetryOptions' parameter")
@@ -125,7 +136,8 @@ def with_telemetry_options(command: Callable[..., Any]) -> Callable[..., Any]:
         telemetry = TelemetryOptions(
             enabled=flags["telemetry_enabled"], run=flags["telemetry_run"],
             zenoh=zenoh_options(flags["zenoh_config"], flags["zenoh_connect"],
-                                flags["zenoh_listen"], flags["zenoh_scouting"]),
+                                flags["zenoh_listen"], flags["zenoh_scouting"],
+                                mode=flags["zenoh_mode"]),
             encoding=flags["telemetry_encoding"], rate_hz=flags["telemetry_rate"])
         return command(*args, telemetry=telemetry, **kwargs)
 

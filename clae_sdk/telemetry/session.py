@@ -26,7 +26,10 @@ class ZenohOptions:
 
     ``config_file``: a zenoh JSON5 config; ``connect``/``listen``: endpoints such as
     ``tcp/127.0.0.1:7447`` (port 0 picks a free port); ``scouting=False`` turns off
-    multicast and gossip discovery; ``mode``: ``peer`` (default), ``client`` or ``router``.
+    multicast and gossip discovery; ``mode``: ``peer`` (default), ``client`` or ``router``;
+    ``adminspace=True`` turns on zenoh's admin space, read-only, so that
+    :func:`listening_endpoints` can read the locators the session really listens on (also
+    done for any ``:0`` listen endpoint; other sessions can then read it too).
     """
 
     config_file: Path | None = None
@@ -34,6 +37,7 @@ class ZenohOptions:
     listen: list[str] = field(default_factory=list)
     scouting: bool = True
     mode: str | None = None
+    adminspace: bool = False
 
     def to_config(self) -> zenoh.Config:
         """The zenoh ``Config`` these options describe; ``ClaeError`` if they are bad."""
@@ -51,8 +55,9 @@ class ZenohOptions:
             _insert(config, "connect/endpoints", self.connect, "--connect")
         if self.listen:
             _insert(config, "listen/endpoints", self.listen, "--listen")
-            if any(endpoint.endswith(":0") for endpoint in self.listen):
-                _insert(config, "adminspace/enabled", True, "--listen")  # to read the port
+        if self.adminspace or any(endpoint.endswith(":0") for endpoint in self.listen):
+            _insert(config, "adminspace/enabled", True, "--listen")  # to read the locators
+            _insert(config, "adminspace/permissions", {"read": True, "write": False}, "--listen")
         if not self.scouting:
             _insert(config, "scouting/multicast/enabled", False, "--no-scouting")
             _insert(config, "scouting/gossip/enabled", False, "--no-scouting")
@@ -90,8 +95,10 @@ def loopback_options(listen: list[str] | None = None,
 
 
 def listening_endpoints(session: zenoh.Session) -> list[str]:
-    """The endpoints a session actually listens on (resolves port 0; needs the adminspace,
-    which :meth:`ZenohOptions.to_config` enables for ``:0`` listen endpoints)."""
+    """The endpoints a session actually listens on: its locators, with port 0 resolved and
+    an unspecified address (``tcp/[::]:7447``) expanded to each interface. Needs the admin
+    space (``ZenohOptions(adminspace=True)``, or a ``:0`` listen endpoint); ``[]`` without
+    it or when the session listens on nothing."""
     for mode in ("peer", "router", "client"):
         for reply in session.get(f"@/{session.zid()}/{mode}", timeout=2.0):
             if reply.ok is not None:

@@ -12,6 +12,12 @@ from typing import Any
 
 from clae_sdk.telemetry.subscriber import TelemetryMessage
 
+#: s: a robot is ``alive`` while its last state record arrived at most this long ago (and
+#: its liveliness token was not withdrawn after it)
+ALIVE_WINDOW = 2.0
+#: s: a robot's ``rate`` is measured over the records received in this last window
+RATE_WINDOW = 2.0
+
 
 def edit_magnitude(gains: Sequence[float], offsets: Sequence[float]) -> float:
     """How far an affine edit is from "no edit": ``sqrt(sum (m_j - 1)^2 + c_j^2)``."""
@@ -47,6 +53,35 @@ class RateMeter:
             self._times.popleft()
 
 
+class StepRate:
+    """Records per second of one robot, from its step counter: over the records received
+    in the last ``window`` seconds, ``(seq_last - seq_first) / (received_last -
+    received_first)``. Lost records still count (their ``seq`` was used), and a burst that
+    arrives late changes nothing but the span's ends. 0 with fewer than two records in the
+    window; a ``seq`` that goes back (a new publisher) starts again."""
+
+    def __init__(self, window: float = RATE_WINDOW):
+        self.window = window
+        self._records: deque[tuple[float, int]] = deque()
+
+    def tick(self, received: float, seq: int) -> None:
+        if self._records and seq <= self._records[-1][1]:
+            self._records.clear()
+        self._records.append((received, seq))
+        self._trim(received)
+
+    def rate(self, now: float) -> float:
+        self._trim(now)
+        if len(self._records) < 2:
+            return 0.0
+        (first, seq0), (last, seq1) = self._records[0], self._records[-1]
+        return (seq1 - seq0) / (last - first) if last > first else 0.0
+
+    def _trim(self, now: float) -> None:
+        while self._records and self._records[0][0] < now - self.window:
+            self._records.popleft()
+
+
 @dataclass
 class RobotView:
     """What a viewer shows for one robot of one env of one run."""
@@ -63,26 +98,36 @@ class RobotView:
     edit: float = 0.0
     collision: bool = False
     collisions: int = 0
-    alive: bool = True
+    withdrawn: bool = False   # the liveliness token went away after the last record
+    received: float = -math.inf
     seq: int = -1
     lost: int = 0
-    rate: RateMeter = field(default_factory=RateMeter, repr=False)
+    rate: StepRate = field(default_factory=StepRate, repr=False)
 
-    def to_json(self, now: float) -> dict[str, Any]:
+    def alive(self, now: float, window: float = ALIVE_WINDOW) -> bool:
+        """A record arrived in the last ``window`` s and the token was not withdrawn since."""
+        return not self.withdrawn and now - self.received <= window
+
+    def to_json(self, now: float, alive_window: float = ALIVE_WINDOW) -> dict[str, Any]:
         keys = ("run", "env", "robot", "t", "pos", "vel", "goal", "speed", "goal_distance", "edit",
-                "collision", "collisions", "alive", "seq", "lost")
-        return {**{k: getattr(self, k) for k in keys}, "rate": self.rate.rate(now)}
+                "collision", "collisions", "seq", "lost")
+        return {**{k: getattr(self, k) for k in keys}, "alive": self.alive(now, alive_window),
+                "age": now - self.received, "rate": self.rate.rate(now)}
 
 
 class SwarmSnapshot:
     """Fold telemetry messages into the latest state per robot (thread-safe).
 
     Feed it with ``sub.on_message(snapshot.update)``. ``lost`` counts gaps in a robot's
-    sequence numbers; ``collisions`` counts rising edges of its collision flag.
+    sequence numbers; ``collisions`` counts rising edges of its collision flag. A robot is
+    ``alive`` while a record of it arrived in the last ``alive_window`` s (and no liveliness
+    withdrawal came after it); its ``rate`` is :class:`StepRate` over ``window`` s; ``age``
+    is the time since its last record. Times are the messages' ``received`` (unix time).
     """
 
-    def __init__(self, window: float = 2.0):
+    def __init__(self, window: float = RATE_WINDOW, alive_window: float = ALIVE_WINDOW):
         self.window = window
+        self.alive_window = alive_window
         self.robots: dict[tuple[str, int, int], RobotView] = {}
         self.worlds: dict[tuple[str, int], dict[str, Any]] = {}
         self.episodes: dict[tuple[str, int], dict[str, Any]] = {}
@@ -106,16 +151,17 @@ class SwarmSnapshot:
                 self.configs[msg.run] = p.get("config", {})
             elif msg.kind == "alive" and msg.robot is not None:
                 self.alive[(msg.run, msg.robot)] = p["alive"]
-                for view in self.robots.values():
-                    if (view.run, view.robot) == (msg.run, msg.robot):
-                        view.alive = p["alive"]
+                if not p["alive"]:  # the publisher went away: gone until a new record
+                    for view in self.robots.values():
+                        if (view.run, view.robot) == (msg.run, msg.robot):
+                            view.withdrawn = True
 
     def _update_robot(self, run: str, p: dict[str, Any], received: float) -> None:
         key = (run, p["env"], p["robot"])
         view = self.robots.get(key)
         if view is None:
             view = self.robots[key] = RobotView(run, p["env"], p["robot"],
-                                                rate=RateMeter(self.window))
+                                                rate=StepRate(self.window))
         if view.seq >= 0 and p["seq"] > view.seq + 1:
             view.lost += p["seq"] - view.seq - 1
         if p["collision"] and not view.collision:
@@ -125,14 +171,14 @@ class SwarmSnapshot:
         view.speed = norm(p["vel"])
         view.goal_distance = norm([a - b for a, b in zip(p["pos"], p["goal"], strict=True)])
         view.edit = edit_magnitude(p["gains"], p["offsets"])
-        view.alive = self.alive.get((run, p["robot"]), True)
-        view.rate.tick(received)
+        view.withdrawn, view.received = False, received
+        view.rate.tick(received, p["seq"])
 
     def view(self, env: int | None = None, now: float | None = None) -> dict[str, Any]:
         """A JSON-ready picture: robots (of ``env`` if given), worlds, rates, episodes."""
         now = time.time() if now is None else now
         with self._lock:
-            robots = [v.to_json(now) for _, v in sorted(self.robots.items())
+            robots = [v.to_json(now, self.alive_window) for _, v in sorted(self.robots.items())
                       if env is None or v.env == env]
             worlds = [w | {"run": run} for (run, e), w in sorted(self.worlds.items())
                       if env is None or e == env]

@@ -35,16 +35,20 @@ void clae_camera_grid(const clae_cameras_t *c, const float pos[3], float *grid, 
   float best[9];
   int any = 0;
   int32_t n = c ? camera_count(c->count, flags) : 0;
-  if (n > 0 && !isfinite(c->radius)) {
+  float radius = n > 0 ? c->radius : CLAE_DEFAULT_CAMERA_RADIUS;
+  if (n > 0 && !isfinite(radius)) {
     *flags |= CLAE_FLAG_CAMERA_INVALID;
     n = 0;
+  } else if (n > 0 && !(radius > 0.0f && radius <= CLAE_CAMERA_RADIUS_MAX)) {
+    *flags |= CLAE_FLAG_CAMERA_RADIUS; /* the cameras stay, at the simulator's radius */
+    radius = CLAE_DEFAULT_CAMERA_RADIUS;
   }
   for (int g = 0; g < 9; ++g) {
     best[g] = INFINITY;
   }
   for (int32_t k = 0; k < n; ++k) {
     const float *cam = c->rows[k];
-    if (!clae_all_finite(cam, 4)) {
+    if (!clae_all_finite(cam, 4) || !clae_in_room_xy(cam[0], cam[1])) {
       *flags |= CLAE_FLAG_CAMERA_INVALID;
       continue;
     }
@@ -54,7 +58,7 @@ void clae_camera_grid(const clae_cameras_t *c, const float pos[3], float *grid, 
       const float rx = (pos[0] + off[ix]) - cam[0];
       for (int iy = 0; iy < 3; ++iy) {
         const float ry = (pos[1] + off[iy]) - cam[1];
-        const float outside = sqrtf(rx * rx + ry * ry) - c->radius;
+        const float outside = sqrtf(rx * rx + ry * ry) - radius;
         const float behind = -(rx * cam[2] + ry * cam[3]);
         const float d = outside > behind ? outside : behind;
         if (d < best[3 * ix + iy]) {

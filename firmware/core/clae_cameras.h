@@ -24,8 +24,10 @@ uint32_t clae_cameras_set(clae_cameras_t *c, const float *rows, int32_t count, f
  * max(|q - c| - R, -(q - c) . f), at q = p_xy + (dx, dy) with dx, dy in {-0.1, 0, 0.1} m,
  * dx outer, dy inner (clae_stealth.cameras.zone_grid). CLAE_CAMERA_EMPTY (10 m) everywhere
  * with no usable camera (c NULL, count 0). The count is re-checked (out of range:
- * clamped, CLAE_FLAG_CAMERA_COUNT); non-finite camera rows, or all of them if the radius
- * is not finite, are skipped (CLAE_FLAG_CAMERA_INVALID). */
+ * clamped, CLAE_FLAG_CAMERA_COUNT); non-finite camera rows and cameras outside the room
+ * plus its margin (clae_in_room_xy), or all of them if the radius is not finite, are
+ * skipped (CLAE_FLAG_CAMERA_INVALID); a finite radius outside (0, CLAE_CAMERA_RADIUS_MAX]
+ * is replaced by CLAE_DEFAULT_CAMERA_RADIUS (CLAE_FLAG_CAMERA_RADIUS). */
 void clae_camera_grid(const clae_cameras_t *c, const float pos[3], float *grid, uint32_t *flags);
 
 #endif

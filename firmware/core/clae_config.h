@@ -47,6 +47,24 @@
 #define CLAE_CAMERA_EMPTY 10.0f     /* camera head with no usable camera (nothing watches) */
 #define CLAE_DEFAULT_CAMERA_RADIUS 2.5f
 
+/* Range checks of what the ground and the sensors give (firmware/README.md, "Bad data").
+ * The room is the simulator's (clae_sdk/sim/params.py, SimConfig.room_low / room_high:
+ * x, y in [-5, 5] m, z in [0, 10] m) plus a margin; the app's own watchdog lands sooner,
+ * beyond clae.maxXY / clae.maxZ (5 m, 4 m by default). */
+#define CLAE_ROOM_HALF_XY 5.0f
+#define CLAE_ROOM_Z_LOW 0.0f
+#define CLAE_ROOM_Z_HIGH 10.0f
+#define CLAE_ROOM_MARGIN 1.0f
+#define CLAE_RATE_MAX 35.0f       /* rad/s per axis: the BMI088 gyro's full scale, +-2000
+                                     deg/s (34.91 rad/s); a saturated reading passes */
+#define CLAE_ROT_TOLERANCE 1e-2f  /* max |(R R^T - I)_ij|; and det R > 0 (no reflection) */
+#define CLAE_V_REF_MAX 6.0f       /* m/s per axis of v*: the simulator's speed clip (the
+                                     SDK's CBF keeps v* within 1 m/s xy, 0.6 m/s z) */
+#define CLAE_OBSTACLE_RADIUS_MAX 5.0f     /* m: a usable obstacle radius is in (0, 5] */
+#define CLAE_DEFAULT_OBSTACLE_RADIUS 0.3f /* m: the simulator's (layout.OBSTACLE_SIZE / 2)
+                                             and the app's default clae.obsR */
+#define CLAE_CAMERA_RADIUS_MAX 10.0f      /* m: a usable camera radius is in (0, 10] */
+
 /* The Cortex-M4F block kernel (clae_kernel_m4.c): on for an ARMv7E-M hard-float build,
  * off elsewhere; -DCLAE_KERNEL_M4=0 forces the portable loop. */
 #ifndef CLAE_KERNEL_M4
@@ -58,17 +76,31 @@
 #endif
 
 /* Status flags returned by clae_step (a bit set; 0 is a clean step). */
-#define CLAE_FLAG_STATE_INVALID 0x0001u     /* non-finite self state or goal: no output */
+#define CLAE_FLAG_STATE_INVALID 0x0001u     /* self state or goal not finite or out of
+                                               range (the range flags below): no output */
 #define CLAE_FLAG_FEW_NEIGHBORS 0x0002u     /* fewer than 2 fresh neighbours: zero rows */
 #define CLAE_FLAG_NEIGHBOR_DROPPED 0x0004u  /* a neighbour was stale or not finite */
 #define CLAE_FLAG_OBSTACLE_COUNT 0x0008u    /* obstacle count < 0 or > CLAE_MAX_OBSTACLES */
-#define CLAE_FLAG_OBSTACLE_INVALID 0x0010u  /* a non-finite obstacle or radius was skipped */
+#define CLAE_FLAG_OBSTACLE_INVALID 0x0010u  /* a non-finite or out-of-room obstacle, or a
+                                               non-finite radius, was skipped */
 #define CLAE_FLAG_STEER_FALLBACK 0x0020u    /* steering not finite: unedited base policy */
 #define CLAE_FLAG_BASE_NONFINITE 0x0040u    /* base policy output not finite: motors off */
 #define CLAE_FLAG_STEER_OFF 0x0080u         /* steering disabled or not in the model */
 #define CLAE_FLAG_FEW_TEAMMATES 0x0100u     /* formation head: < 3 fresh teammates, zero rows */
 #define CLAE_FLAG_CAMERA_COUNT 0x0200u      /* camera count < 0 or > CLAE_MAX_CAMERAS */
-#define CLAE_FLAG_CAMERA_INVALID 0x0400u    /* a non-finite camera or radius was skipped */
+#define CLAE_FLAG_CAMERA_INVALID 0x0400u    /* a non-finite or out-of-room camera, or a
+                                               non-finite radius, was skipped */
+/* Range checks (finite values out of range). The four state checks are refused like a
+ * non-finite state: CLAE_FLAG_STATE_INVALID is set with them (no output, motors off, the
+ * app lands). */
+#define CLAE_FLAG_POS_RANGE 0x0800u         /* own position outside the room + margin */
+#define CLAE_FLAG_GOAL_RANGE 0x1000u        /* goal outside the room + margin */
+#define CLAE_FLAG_RATE_RANGE 0x2000u        /* a body rate beyond CLAE_RATE_MAX */
+#define CLAE_FLAG_ROT_INVALID 0x4000u       /* R not a rotation within CLAE_ROT_TOLERANCE */
+#define CLAE_FLAG_V_REF_RANGE 0x8000u       /* velocity head: v* not finite or beyond
+                                               CLAE_V_REF_MAX: the decision is refused */
+#define CLAE_FLAG_OBSTACLE_RADIUS 0x10000u  /* obstacle radius outside (0, 5] m: 0.3 m used */
+#define CLAE_FLAG_CAMERA_RADIUS 0x20000u    /* camera radius outside (0, 10] m: 2.5 m used */
 
 /* Model kinds (written by the exporter). */
 #define CLAE_EDIT_AFFINE 1

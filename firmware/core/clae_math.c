@@ -155,3 +155,13 @@ int clae_all_finite(const float *x, int n) {
   }
   return all == 0u;
 }
+
+int clae_in_room_xy(float x, float y) {
+  const float half = CLAE_ROOM_HALF_XY + CLAE_ROOM_MARGIN;
+  return fabsf(x) <= half && fabsf(y) <= half; /* a NaN compares false */
+}
+
+int clae_in_room(const float p[3]) {
+  return clae_in_room_xy(p[0], p[1]) && p[2] >= CLAE_ROOM_Z_LOW - CLAE_ROOM_MARGIN &&
+         p[2] <= CLAE_ROOM_Z_HIGH + CLAE_ROOM_MARGIN;
+}

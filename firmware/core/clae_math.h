@@ -41,4 +41,11 @@ static inline float clae_clampf(float x, float lo, float hi) {
 /* 1 if every value is finite. */
 int clae_all_finite(const float *x, int n);
 
+/* 1 if |x|, |y| <= CLAE_ROOM_HALF_XY + CLAE_ROOM_MARGIN (0 for a non-finite value). */
+int clae_in_room_xy(float x, float y);
+
+/* 1 if p is in the room plus its margin (clae_in_room_xy, z in [CLAE_ROOM_Z_LOW - margin,
+ * CLAE_ROOM_Z_HIGH + margin]); 0 for a non-finite value. */
+int clae_in_room(const float p[3]);
+
 #endif

@@ -19,6 +19,12 @@ typedef struct {
 /* 1 if every value of the state and the goal is finite. */
 int clae_self_valid(const clae_self_state_t *s, const float goal[3]);
 
+/* The range checks of a finite state and goal: CLAE_FLAG_POS_RANGE (position outside the
+ * room plus its margin), CLAE_FLAG_GOAL_RANGE (the goal, likewise), CLAE_FLAG_RATE_RANGE
+ * (|omega_i| > CLAE_RATE_MAX), CLAE_FLAG_ROT_INVALID (|(R R^T - I)_ij| >=
+ * CLAE_ROT_TOLERANCE for some i, j, or det R <= 0); 0 when all hold. */
+uint32_t clae_self_range(const clae_self_state_t *s, const float goal[3]);
+
 /* Fill obs (CLAE_OBS_DIM values); returns the neighbours found (0..2), flags in *flags. */
 int clae_observe(const clae_self_state_t *s, const float goal[3], clae_neighbor_table_t *nb,
                  const clae_obstacles_t *obstacles, uint32_t now_ms, float *obs,

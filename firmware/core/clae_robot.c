@@ -64,6 +64,28 @@ static const float *faded_params(const clae_steer_model_t *s, const clae_robot_t
   return faded;
 }
 
+/* A decision refused (v* out of range, CLAE_FLAG_V_REF_RANGE): the actor does not run; its
+ * held params are not finite, which flies the unedited base policy until its next decision
+ * (CLAE_FLAG_STEER_FALLBACK), and the memory its next observation shows is the identity:
+ * what a non-finite actor output does (run_actor). */
+static void refuse_decision(const clae_steer_model_t *s, clae_robot_t *r, clae_output_t *out) {
+  for (int i = 0; i < s->num_params; ++i) {
+    r->held[i] = NAN;
+  }
+  memcpy(r->params, s->identity, sizeof(float) * s->num_params);
+  out->steered = 1;
+}
+
+/* 1 if v* is finite and within CLAE_V_REF_MAX on every axis. */
+static int v_ref_valid(const float v_ref[3]) {
+  for (int c = 0; c < 3; ++c) {
+    if (!(fabsf(v_ref[c]) <= CLAE_V_REF_MAX)) {
+      return 0;
+    }
+  }
+  return 1;
+}
+
 static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_head_input_t *in,
                        clae_scratch_t *w, clae_output_t *out) {
   const clae_steer_model_t *s = m->steer;
@@ -73,8 +95,17 @@ static void steer_edit(const clae_model_t *m, clae_robot_t *r, const clae_head_i
   for (int i = 0; i < k; ++i) {
     out->selected[i] = w->latents[m->sae->selected_only ? i : s->latents[i]];
   }
+  /* v* is read by the velocity head only (the other heads do not see it) */
+  const int refused = s->behavior == CLAE_BEHAVIOR_VELOCITY && !v_ref_valid(in->targets->v_ref);
+  if (refused) {
+    out->flags |= CLAE_FLAG_V_REF_RANGE;
+  }
   if (r->tick % s->action_repeat == 0) {
-    run_actor(m, r, in, w, out);
+    if (refused) {
+      refuse_decision(s, r, out);
+    } else {
+      run_actor(m, r, in, w, out);
+    }
   }
   r->tick++;
   memcpy(out->params, r->held, sizeof(float) * s->num_params);
@@ -106,9 +137,14 @@ uint32_t clae_step(const clae_model_t *m, clae_robot_t *r, const clae_self_state
   for (int i = 0; i < CLAE_MAX_PARAMS; ++i) {
     out->params[i] = 0.0f;
   }
-  if (!clae_self_valid(self, targets->goal)) {
+  /* a non-finite state, or a finite one out of range (its own flags with STATE_INVALID):
+   * nothing is evaluated, motors off, the caller's watchdog lands */
+  const uint32_t refused = clae_self_valid(self, targets->goal)
+                               ? clae_self_range(self, targets->goal)
+                               : CLAE_FLAG_STATE_INVALID;
+  if (refused) {
     memset(out, 0, sizeof *out); /* rare: no stale values left behind */
-    out->flags = CLAE_FLAG_STATE_INVALID;
+    out->flags = CLAE_FLAG_STATE_INVALID | refused;
     motors_off(out->actions);
     return out->flags;
   }

@@ -4,8 +4,9 @@
  * the steering observation [behavior head, l_S, last params in unit coordinates] and the
  * actor's edit params (held for the steps in between) -> x' (edit, splice) -> u = G(x').
  * A non-finite steering output (or edited activation) falls back to the unedited x; a
- * non-finite self state or action turns the motors off (actions -1) and raises a flag for
- * the caller's watchdog.
+ * non-finite or out-of-range self state or goal (clae_self_range) or a non-finite action
+ * turns the motors off (actions -1) and raises a flag for the caller's watchdog; an
+ * out-of-range v* refuses the velocity actor's decision (CLAE_FLAG_V_REF_RANGE).
  */
 #ifndef CLAE_ROBOT_H
 #define CLAE_ROBOT_H

@@ -3,6 +3,8 @@
 
 #include <math.h>
 
+#include "clae_math.h"
+
 static int32_t checked_count(int32_t count, uint32_t *flags) {
   if (count < 0) {
     *flags |= CLAE_FLAG_OBSTACLE_COUNT;
@@ -32,16 +34,20 @@ void clae_sdf_grid(const clae_obstacles_t *o, const float pos[3], float *sdf, ui
   float best[9];
   int any = 0;
   int32_t n = checked_count(o->count, flags);
-  if (n > 0 && !isfinite(o->radius)) {
+  float radius = o->radius;
+  if (n > 0 && !isfinite(radius)) {
     *flags |= CLAE_FLAG_OBSTACLE_INVALID;
     n = 0;
+  } else if (n > 0 && !(radius > 0.0f && radius <= CLAE_OBSTACLE_RADIUS_MAX)) {
+    *flags |= CLAE_FLAG_OBSTACLE_RADIUS; /* the obstacles stay, at the trained radius */
+    radius = CLAE_DEFAULT_OBSTACLE_RADIUS;
   }
   for (int g = 0; g < 9; ++g) {
     best[g] = INFINITY;
   }
   for (int32_t c = 0; c < n; ++c) {
     const float dx = pos[0] - o->xy[c][0], dy = pos[1] - o->xy[c][1];
-    if (!isfinite(dx) || !isfinite(dy)) {
+    if (!clae_in_room_xy(o->xy[c][0], o->xy[c][1]) || !isfinite(dx) || !isfinite(dy)) {
       *flags |= CLAE_FLAG_OBSTACLE_INVALID;
       continue;
     }
@@ -57,6 +63,6 @@ void clae_sdf_grid(const clae_obstacles_t *o, const float pos[3], float *sdf, ui
     }
   }
   for (int g = 0; g < 9; ++g) {
-    sdf[g] = any ? sqrtf(best[g]) - o->radius : CLAE_SDF_EMPTY;
+    sdf[g] = any ? sqrtf(best[g]) - radius : CLAE_SDF_EMPTY;
   }
 }

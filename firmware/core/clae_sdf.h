@@ -20,8 +20,11 @@ uint32_t clae_obstacles_set(clae_obstacles_t *o, const float *xy, int32_t count,
 
 /* 9 values min_c |p + off - c| - r at offsets {-0.1, 0, 0.1} m, x outer, y inner
  * (clae_sdk/sim/sdf.py); CLAE_SDF_EMPTY (10 m) with no usable obstacle. The count is
- * re-checked (out of range: clamped, CLAE_FLAG_OBSTACLE_COUNT); non-finite obstacles, or
- * all of them if the radius is not finite, are skipped (CLAE_FLAG_OBSTACLE_INVALID). */
+ * re-checked (out of range: clamped, CLAE_FLAG_OBSTACLE_COUNT); non-finite obstacles or
+ * obstacles outside the room plus its margin (clae_in_room_xy), or all of them if the
+ * radius is not finite, are skipped (CLAE_FLAG_OBSTACLE_INVALID); a finite radius outside
+ * (0, CLAE_OBSTACLE_RADIUS_MAX] is replaced by CLAE_DEFAULT_OBSTACLE_RADIUS
+ * (CLAE_FLAG_OBSTACLE_RADIUS). */
 void clae_sdf_grid(const clae_obstacles_t *o, const float pos[3], float *sdf, uint32_t *flags);
 
 #endif

@@ -172,6 +172,17 @@ void clae_host_swarm_hear_all(int n, const float *pos, const float *vel, uint32_
 /* Robot i's step counter of the steering policy (its action_repeat phase). */
 void clae_host_swarm_set_tick(int i, uint32_t tick) { swarm[i].tick = tick; }
 
+/* Robot i's steering memory: its tick, the params its next observation shows and the
+ * params it holds ([P] each; for tests that resume a robot after a refused step). */
+void clae_host_swarm_set_memory(int i, uint32_t tick, const float *params, const float *held) {
+  const clae_steer_model_t *s = clae_model()->steer;
+  swarm[i].tick = tick;
+  if (s) {
+    memcpy(swarm[i].params, params, sizeof(float) * s->num_params);
+    memcpy(swarm[i].held, held, sizeof(float) * s->num_params);
+  }
+}
+
 /* Robot i hears from robot j of formation group `group` (its P2P broadcast) at now_ms. */
 int clae_host_swarm_hear(int i, int j, int32_t group, const float *pos, const float *vel,
                          uint32_t now_ms) {

@@ -17,14 +17,13 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from clae_hw.stock_toc import STANDARD_LOGS, STANDARD_PARAMS
 from clae_hw.toc import (
     LOG_FLAG_NAMES,
     LOG_TYPE_NAMES,
     MAX_NAME_BYTES,
     PARAM_FLAG_NAMES,
     PARAM_TYPE_NAMES,
-    STANDARD_LOGS,
-    STANDARD_PARAMS,
     Toc,
     TocEntry,
 )
@@ -290,8 +289,8 @@ class FirmwareTocs:
 
 
 def load_tocs(path: Path | str | None = None) -> FirmwareTocs:
-    """The standard firmware variables (``stateEstimate.*``, ``pm.vbat``,
-    ``commander.enHighLevel``, ``stabilizer.controller``) followed by the app's, read from
+    """The stock firmware groups (``clae_hw.stock_toc``: ``stabilizer.*``,
+    ``stateEstimate.*``, ``kalman.*``, ``supervisor.*``, ...) followed by the app's, read from
     its source now (``default_source()`` unless ``path`` is given)."""
     app = parse_app_source(path)
     return FirmwareTocs(params=Toc([*STANDARD_PARAMS, *app.params], "param"),

@@ -99,16 +99,9 @@ def _spec(uris: list[str] | None, swarm: Path | None, bundle: Path | None,
 
 
 def _uris(uris: list[str] | None, swarm: Path | None) -> list[str]:
-    from clae_hw.bridge.errors import BridgeError
-    from clae_hw.bridge.swarmfile import swarm_uris
+    from clae_hw.estop import targets
 
-    if swarm is not None and uris:
-        raise BridgeError("give either URIs or --swarm, not both")
-    if swarm is not None:
-        return swarm_uris(swarm)
-    if not uris:
-        raise BridgeError("no drones: give URIs or --swarm FILE")
-    return list(uris)
+    return targets(uris, swarm)
 
 
 # ---------------------------------------------------------------------------- sim
@@ -149,10 +142,34 @@ def sim(
 ) -> None:
     """Run N software Crazyflies that cflib reaches at udp://HOST:BASE+i, flying one SDK
     simulator episode with the firmware's C core (or, with --hover, without physics)."""
+    import errno
+    import socket
+
     from clae_hw.appsource import load_tocs
     from clae_hw.bridge.bundle import load_bundle_info
+    from clae_hw.bridge.errors import BridgeError
     from clae_hw.sitl import ClaeAppModel, with_weights_hash
     from clae_hw.sitl.swarm import SoftSwarm
+
+    def cannot_serve(port: int, exc: Exception) -> BridgeError:
+        if isinstance(exc, OSError) and exc.errno == errno.EADDRINUSE:
+            return BridgeError(
+                f"UDP port {port} on {host} is in use (drone {port - base_port} of "
+                f"{drones}): give another --base-port (drone i serves on base + i), or stop "
+                f"the process using it (another clae hw sim? ss -ulpn 'sport = :{port}' "
+                "names it)")
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        return BridgeError(f"cannot serve a software Crazyflie on udp://{host}:{port}: {why} "
+                           "(check --host and --base-port)")
+
+    for port in range(base_port, base_port + drones):  # before building anything
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            probe.bind((host, port))
+        except (OSError, OverflowError) as exc:
+            raise cannot_serve(port, exc) from None
+        finally:
+            probe.close()
 
     tocs = load_tocs()
     world = None
@@ -180,8 +197,17 @@ def sim(
         def make_model(i: int, tocs: Any) -> Any:
             return world.drones[i]
 
-    with SoftSwarm(drones, base_port, host, loss=loss, latency_ms=latency_ms, seed=seed,
-                   spacing=spacing, tocs=tocs, make_model=make_model) as swarm:
+    try:
+        soft_swarm = SoftSwarm(drones, base_port, host, loss=loss, latency_ms=latency_ms,
+                               seed=seed, spacing=spacing, tocs=tocs, make_model=make_model)
+    except OSError as exc:  # taken since the check above
+        if world is not None:
+            world.close()
+        cause = exc.__cause__ if isinstance(exc.__cause__, OSError) else exc
+        taken = next((p for p in range(base_port, base_port + drones)
+                      if f":{p}:" in str(exc)), base_port)
+        raise cannot_serve(taken, cause) from None
+    with soft_swarm as swarm:
         for line in swarm.tocs.warnings:
             typer.echo(f"warning: {line}", err=True)
         if served is not None:
@@ -219,6 +245,9 @@ def sim(
             if record is not None:
                 world.record().save(record)
                 typer.echo(f"recorded {world.tick} ticks to {record}")
+            if world.lag_ms > 0:
+                typer.echo(f"the world's clock ended {world.lag_ms / 1000:.2f} s behind wall "
+                           f"time (a loaded machine: the drones' clocks, sitl.lagMs, show it)")
         cpu = swarm.reactor.cpu_seconds
         typer.echo(f"stopped; log packets sent: {sum(s.stats['log_data'] for s in swarm)}, "
                    f"reactor CPU {cpu:.2f} s")
@@ -303,7 +332,7 @@ def fly_cmd(
 
     from clae_hw.bridge.bundle import load_bundle_info
     from clae_hw.bridge.deploy import DeployPlan, LogRates, deploy, ensure_logs, verify
-    from clae_hw.bridge.flight import Flight
+    from clae_hw.bridge.flight import LAG_RATIO, Flight
     from clae_hw.bridge.link import SwarmLink
     from clae_hw.bridge.names import load_names
     from clae_hw.bridge.safety import SafetyPolicy
@@ -344,6 +373,9 @@ def fly_cmd(
     typer.echo(f"{report.outcome}: {report.seconds_flown:.1f} s flown, "
                f"{sum(report.landed.values())}/{len(report.landed)} reported down"
                + (f", {report.telemetry_steps} telemetry steps" if publisher else ""))
+    if report.clock_ratio is not None and report.clock_ratio < LAG_RATIO:
+        typer.echo(f"  the drones' clocks ran at {report.clock_ratio:.2f} of wall speed "
+                   f"({len(report.clock_lags)} lag episode(s)): a slow software swarm")
     for index, why in sorted(report.excluded.items()):
         typer.echo(f"  cf{index} excluded: {why}")
     if report.outcome != "completed" or report.excluded or not all(report.landed.values()):
@@ -352,22 +384,26 @@ def fly_cmd(
 
 # ---------------------------------------------------------------------------- stop
 @hw_app.command("stop")
-def stop_cmd(uris: UrisArg = None, swarm: SwarmOpt = None, cache: CacheOpt = None) -> None:
-    """Emergency stop for every drone at once: CLAE off, high-level stop, stop setpoint,
-    disarm; best effort, even if some links are down. Motors go off: drones fall."""
-    from clae_hw.bridge.names import enable_param
-    from clae_hw.bridge.stop import stop_uris
+def stop_cmd(
+    uris: UrisArg = None, swarm: SwarmOpt = None,
+    cache: Annotated[Path | None, typer.Option(
+        help="cflib TOC cache directory, for links other than udp:// and radio:// "
+             "(default $CLAE_HW_CACHE or ~/.cache/clae/cflib-toc).")] = None,
+) -> None:
+    """Emergency stop for every drone at once: supervisor emergency stop, CLAE off,
+    high-level stop, stop setpoint, disarm, repeated for at least 0.2 s (up to 1.2 s
+    for a drone that does not answer). Motors go off: drones fall. One line per drone;
+    exit code 1 naming every drone not reached (udp: no answer; radio: no ack)."""
+    from clae_hw.estop import report, resolve_enable, stop, targets
 
-    targets = _uris(uris, swarm)
-    try:
-        enable: tuple[str, int] | None = enable_param()
-    except Exception as exc:  # never refuse a stop: the rest goes out anyway
-        typer.echo(f"warning: {exc}; not switching CLAE off by name", err=True)
-        enable = None
-    results = stop_uris(targets, enable, cache=str(cache) if cache is not None else None)
-    for uri, problem in results.items():
-        typer.echo(f"{uri}: {'stop sent' if problem is None else 'NOT sent: ' + problem}")
-    if any(problem is not None for problem in results.values()):
+    uris_to_stop = targets(uris, swarm)
+    enable = resolve_enable(lambda line: typer.echo(line, err=True))
+    lines, error = report(stop(uris_to_stop, enable,
+                               cache=str(cache) if cache is not None else None))
+    for line in lines:
+        typer.echo(line)
+    if error is not None:
+        typer.echo(f"error: {error}", err=True)
         raise typer.Exit(1)
 
 

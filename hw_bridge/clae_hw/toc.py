@@ -153,16 +153,3 @@ def unpack_value(code: str, data: bytes) -> float:
         raise ValueError(f"{len(data)} bytes for a value of {size}")
     return struct.unpack("<" + code, data[:size])[0]
 
-
-#: standard firmware log variables a ground station logs (all float, as in the firmware)
-STANDARD_LOGS: tuple[TocEntry, ...] = tuple(
-    [TocEntry("stateEstimate", n, LOG_TYPE_NAMES["LOG_FLOAT"])
-     for n in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")]
-    + [TocEntry("pm", "vbat", LOG_TYPE_NAMES["LOG_FLOAT"])]
-)
-
-#: standard firmware params a ground station sets
-STANDARD_PARAMS: tuple[TocEntry, ...] = (
-    TocEntry("commander", "enHighLevel", PARAM_TYPE_NAMES["PARAM_UINT8"], 0),
-    TocEntry("stabilizer", "controller", PARAM_TYPE_NAMES["PARAM_UINT8"], 0),
-)

@@ -48,7 +48,7 @@ def test_high_level_commander_reaches_the_model(swarm, connect) -> None:
     assert stop == Stop()
     assert drones[0].stats["hl_other_group"] == 1 and len(model.commands) == 4
     state = model.state()
-    assert (state["x"], state["y"], state["vz"]) == pytest.approx((1.0, -2.0, 0.0))
+    assert (state["x"], state["y"], state["vz"]) == pytest.approx((1.0, -2.0, 0.0), abs=1e-5)
     hlc.set_group_mask(2)
     hlc.go_to(0.5, 0.0, 0.0, 0.0, 0.0, relative=True, group_mask=2)
     assert wait_until(lambda: len(model.commands) == 6, 2.0)
@@ -73,7 +73,10 @@ def test_setpoints_and_arming_reach_the_model(swarm, connect) -> None:
     assert model.commands[2] == NotifySetpointStop(250)
     assert model.commands[3] == Arm(True)
     assert wait_until(lambda: drones[0].armed, 1.0)
-    assert cf.supervisor.is_armed and cf.supervisor.can_be_armed
+    # a Crazyflie 2.1 arms itself (auto-arming): armed and able to fly, no longer "can be
+    # armed" (only the one tick of PreFlChecksPassed is)
+    assert cf.supervisor.is_armed and cf.supervisor.can_fly and cf.supervisor.is_auto_armed
+    assert not cf.supervisor.can_be_armed
 
 
 def test_appchannel_both_ways(swarm, connect) -> None:
@@ -122,7 +125,8 @@ def test_hover_model_moves_linearly() -> None:
     now[0] = 3.0
     model.on_command(GoTo(x=0.0, y=1.0, z=0.0, yaw=0.0, duration=0.0, relative=True,
                           linear=False))
+    now[0] = 3.01  # the next 10 ms tick flies it
     state = model.state()
     assert (state["x"], state["y"], state["vx"], state["yaw"]) == pytest.approx(
         (3.0, 1.0, 0.0, 180.0))
-    assert model.clock_ms() == 3000 and model.flying
+    assert model.clock_ms() == 3010 and model.flying

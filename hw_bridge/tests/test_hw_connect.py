@@ -13,7 +13,8 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from cflib.crtp.crtpstack import CRTPPacket
 from clae_hw.appsource import FirmwareTocs
 from clae_hw.sitl import SoftSwarm
-from clae_hw.toc import PARAM_EXTENDED, PARAM_RONLY, STANDARD_LOGS, Toc, TocEntry
+from clae_hw.stock_toc import STANDARD_LOGS
+from clae_hw.toc import PARAM_EXTENDED, PARAM_RONLY, Toc, TocEntry
 from hw_helpers import close_all, scan_ports_lock, udp_free, wait_until, watchdog
 
 SCAN_PORTS = range(19850, 19852)  # cflib's UDP scan only probes 19850-19859

@@ -13,12 +13,13 @@ from clae_hw.sitl import Faults, SoftSwarm
 from hw_helpers import free_ports
 
 
-def _logging(scf: SyncCrazyflie, period_ms: int = 10) -> list[float]:
-    """Start a stateEstimate.x block; the arrival times of its packets."""
-    arrivals: list[float] = []
+def _logging(scf: SyncCrazyflie, period_ms: int = 10) -> list[int]:
+    """Start a stateEstimate.x block; the drone timestamps (ms) of the packets that
+    arrive, in arrival order."""
+    arrivals: list[int] = []
     config = LogConfig(name="x", period_in_ms=period_ms)
     config.add_variable("stateEstimate.x", "float")
-    config.data_received_cb.add_callback(lambda ts, data, conf: arrivals.append(time.monotonic()))
+    config.data_received_cb.add_callback(lambda ts, data, conf: arrivals.append(ts))
     scf.cf.log.add_config(config)
     config.start()
     return arrivals
@@ -31,10 +32,21 @@ def _events(cf: Crazyflie) -> list[tuple[str, str]]:
     return seen
 
 
-def _count_during(arrivals: list[float], seconds: float) -> int:
+def _count_during(arrivals: list[int], seconds: float) -> int:
     start = len(arrivals)
     time.sleep(seconds)
     return len(arrivals) - start
+
+
+def _delivered(server, arrivals: list[int], seconds: float) -> tuple[int, int]:
+    """Log packets the server sent during ``seconds`` (its counter) and how many of those
+    arrived (by their timestamps, the drone's clock; late ones are waited for): what the
+    link delivered, whatever the machine's load did to the sending rate."""
+    first, sent = server.model.clock_ms(), server.stats["log_data"]
+    time.sleep(seconds)
+    last, sent = server.model.clock_ms(), server.stats["log_data"] - sent
+    time.sleep(0.5)  # the late ones (latency, a busy receiver)
+    return sent, sum(1 for ts in list(arrivals) if first <= ts <= last)
 
 
 def test_faults_are_seeded_and_checked() -> None:
@@ -58,16 +70,17 @@ def test_faults_are_seeded_and_checked() -> None:
 
 def test_link_survives_20_percent_loss(swarm, connect) -> None:
     """With 20 % of packets dropped both ways (set at run time), cflib keeps receiving
-    about 80 % of the 100 Hz log data and never reports the link lost."""
+    about 80 % of the 100 Hz log data (counted against what the server sent, by the
+    drone's timestamps) and never reports the link lost."""
     drones = swarm(1, seed=11)
     scf = connect(drones.uris[0])
     seen = _events(scf.cf)
     arrivals = _logging(scf)
     time.sleep(0.3)
     drones[0].faults.set_loss(0.2)
-    got = _count_during(arrivals, 2.0)
+    sent, got = _delivered(drones[0], arrivals, 2.0)
     drones[0].faults.set_loss(0.0)
-    assert 0.6 * 200 <= got <= 0.92 * 200, got
+    assert sent >= 50 and 0.6 * sent <= got <= 0.92 * sent, (sent, got)
     assert drones[0].faults.dropped_out > 0 and drones[0].faults.dropped_in > 0
     assert seen == [] and scf.cf.link is not None
 
@@ -133,7 +146,7 @@ def test_closed_server_is_reported_as_connection_lost(swarm, connect) -> None:
 
 def test_latency_delays_every_reply(swarm, connect) -> None:
     """``latency_ms`` delays outgoing packets: cflib's ping latency rises past it and log
-    data keeps its rate."""
+    data keeps its rate (every packet the server sent meanwhile arrives)."""
     drones = swarm(1)
     scf = connect(drones.uris[0])
     pings: list[float] = []
@@ -143,9 +156,9 @@ def test_latency_delays_every_reply(swarm, connect) -> None:
     drones[0].faults.set_latency(60.0)
     time.sleep(0.3)
     pings.clear()
-    got = _count_during(arrivals, 1.0)
+    sent, got = _delivered(drones[0], arrivals, 1.0)
     assert pings and min(pings) >= 55.0, pings
-    assert got >= 75
+    assert sent >= 25 and got >= sent - 2, (sent, got)
 
 
 def test_silent_server_blocks_open_link() -> None:

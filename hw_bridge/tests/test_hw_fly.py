@@ -17,7 +17,7 @@ from clae_hw.bridge.errors import BridgeError
 from clae_hw.bridge.flight import Flight
 from clae_hw.bridge.safety import SafetyPolicy
 from clae_hw.bridge.telemetry import TelemetryBridge
-from clae_hw.commands import Land, Stop, Takeoff
+from clae_hw.commands import EmergencyStop, Land, Stop, Takeoff
 from hw_helpers import wait_until, watchdog
 
 from clae_sdk.telemetry import TelemetryPublisher, TelemetrySubscriber
@@ -207,7 +207,7 @@ def test_ctrl_c_lands_everything_and_a_second_stops_the_motors(bridge, velocity_
                                                                app_names) -> None:
     """A real SIGINT during the run (the flight installs its own handler in the main
     thread) lands every drone; a second one during the landing is the emergency stop:
-    CLAE off, high-level stop, stop setpoint."""
+    the supervisor's emergency stop (motors off, locked), CLAE off, high-level stop."""
     drones, link, spec = _deployed(bridge, velocity_bundle, app_names, n=3)
     flight = Flight(link, spec, app_names, log=lambda _: None)
     slow = FAST.__class__(height=1.0, takeoff_seconds=0.4, land_seconds=3.0)
@@ -228,7 +228,9 @@ def test_ctrl_c_lands_everything_and_a_second_stops_the_motors(bridge, velocity_
     assert report.first("interrupted") is not None and report.outcome == "emergency stop"
     for server in drones:
         assert kinds(server.model, Land) and kinds(server.model, Stop)
+        assert kinds(server.model, EmergencyStop)
         assert server.model.get_param("clae.enable") == 0
+        assert server.model.supervisor_info() & 1 << 6  # locked: the motors cannot run
 
 
 def test_preflight_refuses_a_drone_away_from_its_start(bridge, velocity_bundle,

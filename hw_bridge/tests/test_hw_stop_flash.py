@@ -1,5 +1,6 @@
-"""``clae hw stop`` (every drone at once, best effort) against the software swarm, and
-``clae hw flash`` driving cflib's real ``Bootloader`` / ``Cloader`` over a fake radio."""
+"""The cflib stop (``stop_uris``: every drone at once, best effort; ``clae hw stop`` hands
+it the links it does not speak itself, see test_hw_estop.py) against the software swarm,
+and ``clae hw flash`` driving cflib's real ``Bootloader`` / ``Cloader`` over a fake radio."""
 
 from __future__ import annotations
 

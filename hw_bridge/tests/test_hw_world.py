@@ -29,6 +29,7 @@ from clae_hw.bridge.heartbeat import HEARTBEAT
 from clae_hw.commands import Takeoff
 from clae_hw.sitl import SoftSwarm, with_weights_hash
 from clae_hw.sitl.replay import compare
+from clae_hw.sitl.supervisor import State
 from clae_hw.sitl.world import SimWorld, WorldRecord, swarm_file_text
 from hw_helpers import free_ports, wait_until
 
@@ -79,7 +80,7 @@ def test_steered_formation_episode_matches_the_sdk_simulation(world, tmp_path: P
     download TOCs under loss): every link is kept and the episode completes; the flown
     positions over the steered window stay within 5 cm of the SDK's torch simulation of
     the same episode (each drone from the tick its clae.enable arrived); state telemetry
-    of all 8 drones reaches zenoh."""
+    of all 8 drones reaches zenoh; the supervisor's commander watchdog never fired."""
     sim, swarm, swarm_file = world
     session = loopback_options(listen=["tcp/127.0.0.1:0"]).open()
     subscriber = TelemetrySubscriber(session, "hwworld")
@@ -91,7 +92,7 @@ def test_steered_formation_episode_matches_the_sdk_simulation(world, tmp_path: P
                                           for d in sim.drones), 90.0)
         for server in swarm:
             server.faults.set_loss(0.2)
-        output, _ = bridge.communicate(timeout=120)
+        output, _ = bridge.communicate(timeout=240)  # a slow world stretches the flight
         messages = list(subscriber.messages(timeout=1.0))
     finally:
         subscriber.close()
@@ -118,6 +119,12 @@ def test_steered_formation_episode_matches_the_sdk_simulation(world, tmp_path: P
     assert {m.robot for m in states} == set(range(8))
     assert len(states) >= 8 * 100
     assert "excluded" not in output
+    # under the firmware's supervisor: the commander stayed fed all flight (the high-level
+    # planner holds the starts while the app flies in force mode), nobody was cut or locked
+    for drone in sim.drones:
+        assert drone.supervisor.max_age_in_flight_ms < 500, drone.index
+        assert drone.supervisor.state not in (State.EXCEPT_FREE_FALL, State.LOCKED,
+                                              State.CRASHED), drone.index
 
 
 def test_killed_bridge_leaves_every_drone_landing_on_its_own(world, tmp_path: Path) -> None:
@@ -139,13 +146,13 @@ def test_killed_bridge_leaves_every_drone_landing_on_its_own(world, tmp_path: Pa
             bridge.kill()
     timeout = sim.drones[0].params["clae.linkTmo"] / 1000.0
     assert wait_until(lambda: all(d.mode in ("landing", "landed") for d in sim.drones),
-                      timeout + 5.0), [d.mode for d in sim.drones]
+                      timeout + 20.0), [d.mode for d in sim.drones]  # wall s: a slow world
     delays = [d.landing_since - killed for d in sim.drones]
     print(f"\nlanding began {min(delays):.2f}-{max(delays):.2f} s (world time) after the kill; "
           f"clae.linkTmo {timeout:g} s")
     assert all(d.landing_reason == "link" for d in sim.drones)
     assert all(0.0 < delay <= timeout + 0.2 for delay in delays)
-    assert wait_until(lambda: all(d.mode == "landed" for d in sim.drones), 10.0)
+    assert wait_until(lambda: all(d.mode == "landed" for d in sim.drones), 30.0)
     assert all(d.state()["z"] == 0.0 for d in sim.drones)
 
 
@@ -240,7 +247,11 @@ def test_hw_sim_serves_the_world_and_writes_its_swarm_file(tmp_path: Path,
     assert list(spec.obstacles) == [tuple(p) for p in state.obstacles[0].tolist()]
     assert all(d.start[2] > 0 for d in spec.drones)
     ticks = len(WorldRecord.load(record).pos)
-    assert 100 <= ticks <= 260, ticks  # about 2 s at 100 Hz
+    assert f"recorded {ticks} ticks" in result.output
+    # 2 s of wall time: about 200 ticks on an idle machine, never more (the world never
+    # races), fewer on a loaded one (72 beside two CPU hogs on 2 cores: its clock falls
+    # behind and sitl.lagMs says by how much, test_hw_realtime.py)
+    assert 10 <= ticks <= 260, ticks
 
 
 def test_a_drone_logs_the_edit_params_as_the_app_does(core_cache: Path) -> None:

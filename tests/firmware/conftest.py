@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from fw_bundles import ALL, LAYOUT, RANDOM, SHIPPED, STEERING, random_bundle, shipped_layout
@@ -112,3 +113,21 @@ def recording() -> Recording:
     state = sim.state
     return Recording(**{k: torch.stack(v) for k, v in rows.items()}, goals=state.goals.clone(),
                      obstacles=state.obstacles.clone(), radius=float(state.obstacle_radius))
+
+
+@pytest.fixture
+def base(compile_bundle):
+    """The shipped base-policy core, 2 robots, one obstacle at (2, 0) of 0.3 m."""
+    core = compile_bundle("shipped-base_policy").core
+    core.swarm_reset(2)
+    core.set_obstacles(np.array([[2.0, 0.0]]), 1, 0.3)
+    return core
+
+
+@pytest.fixture
+def steered(compile_bundle):
+    """A random velocity bundle whose affine Beta actor acts every step, set up as ``base``."""
+    compiled = compile_bundle("random-affine-beta")
+    compiled.core.swarm_reset(2)
+    compiled.core.set_obstacles(np.array([[2.0, 0.0]]), 1, 0.3)
+    return compiled

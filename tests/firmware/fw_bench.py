@@ -51,11 +51,13 @@ def write_inputs(directory: Path, recorded: dict) -> Path:
                               recorded["camera_radius"])
 
 
-def host_results(core, recorded: dict) -> list[tuple[np.ndarray, int]]:
+def host_results(core, recorded: dict,
+                 flags: list[int] | None = None) -> list[tuple[np.ndarray, int]]:
     """What the benchmark prints for each robot, from the host-compiled core, as
     ``(actions, params, fused)`` and steered: of a fresh robot that heard its neighbours
     and stepped once, with its tick moved to action_repeat (firmware/bench/bench_main.c),
-    the next two steps (the actor's, then a held one when action_repeat > 1)."""
+    the next two steps (the actor's, then a held one when action_repeat > 1); their flags
+    are appended to ``flags`` when given."""
     core.set_obstacles(recorded["obstacles"], len(recorded["obstacles"]), recorded["radius"])
     core.set_cameras(recorded["cameras"], len(recorded["cameras"]), recorded["camera_radius"])
     rows = []
@@ -71,6 +73,8 @@ def host_results(core, recorded: dict) -> list[tuple[np.ndarray, int]]:
             core.set_tick(0, core.dims["action_repeat"])
         for _ in range(2):
             out = core.robot_step(0, *args, now_ms=0)
+            if flags is not None:
+                flags.append(out["flags"])
             rows.append((np.concatenate([out["actions"], out["params"][:core.dims["P"]],
                                          out["fused"]]).astype(np.float32),
                          int(out["steered"])))

@@ -21,22 +21,6 @@ HOVER = {"pos": [0.0, 0.0, 1.0], "vel": [0.1, 0.0, 0.0], "rot": EYE, "omega": [0
          "goal": [1.0, 1.0, 1.5], "v_ref": [0.3, 0.0, 0.0]}
 
 
-@pytest.fixture
-def base(compile_bundle):
-    core = compile_bundle("shipped-base_policy").core
-    core.swarm_reset(2)
-    core.set_obstacles(np.array([[2.0, 0.0]]), 1, 0.3)
-    return core
-
-
-@pytest.fixture
-def steered(compile_bundle):
-    compiled = compile_bundle("random-affine-beta")
-    compiled.core.swarm_reset(2)
-    compiled.core.set_obstacles(np.array([[2.0, 0.0]]), 1, 0.3)
-    return compiled
-
-
 def step(core, robot: int = 0, now_ms: int = 0, steer: bool = True, **changes):
     state = {**HOVER, **changes}
     return core.robot_step(robot, state["pos"], state["vel"], state["rot"], state["omega"],

@@ -108,14 +108,28 @@ def test_config_and_world_are_answered_to_late_subscribers(pair):
 
 
 def test_rate_limit_caps_steps_per_wall_second(pair):
+    """At 20 Hz: steps that pass are at least 50 ms of wall time apart, and at most 20 a
+    second pass, however fast (or, on a loaded machine, slowly) the loop runs; the others
+    are counted as decimated, and every one that passed arrives."""
     sub, pub = _linked(*pair, rate_hz=20)
-    publish_stream(pub, 100, rate_hz=100)  # 1 s of wall time at 100 steps/s -> ~20 steps
+    passed_at = []
+    start = time.monotonic()
+    for step in range(100):  # paced at about 100 steps/s
+        wait = start + step / 100 - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        decimated = pub.stats.decimated
+        pub.publish_step(step * 0.01, drones(step))
+        if pub.stats.decimated == decimated:
+            passed_at.append(time.monotonic())
+    elapsed = time.monotonic() - start
     pub.close()
     got = states_by_robot(sub.messages(timeout=0.5))
     sub.close()
     steps = [p["t"] for p in got["cf0"]]
-    assert 17 <= len(steps) <= 22 and pub.stats.decimated == 100 - len(steps)
-    assert all(0.04 <= b - a <= 0.07 for a, b in zip(steps, steps[1:], strict=False))
+    assert len(steps) == len(passed_at) and pub.stats.decimated == 100 - len(steps)
+    assert 5 <= len(steps) <= elapsed * 20 + 1
+    assert all(b - a >= 0.05 - 1e-3 for a, b in zip(passed_at, passed_at[1:], strict=False))
 
 
 def test_a_stuck_subscriber_makes_the_publisher_drop_never_block(pair):
@@ -126,15 +140,18 @@ def test_a_stuck_subscriber_makes_the_publisher_drop_never_block(pair):
     pub = TelemetryPublisher(b, "busy")
     assert pub.wait_for_subscribers(5.0)
     steps = [drones(i) for i in range(100)]
-    start = time.perf_counter()
+    longest = 0.0
     for i in range(20_000):
+        before = time.perf_counter()
         pub.publish_step(i * 0.01, steps[i % 100])
-    elapsed = time.perf_counter() - start
+        longest = max(longest, time.perf_counter() - before)
     gate.set()
     pub.close()
     sub.close()
     assert pub.stats.dropped > 0 and pub.stats.published + pub.stats.dropped == 160_000
-    assert elapsed < 4.0  # ~20 us per step here; blocking would take forever
+    # no call waited for the stuck subscriber (~20 us a step idle; a blocked publish would
+    # hang for as long as the gate is shut); 1 s leaves room for a loaded machine
+    assert longest < 1.0
 
 
 def test_publish_step_checks_shapes(listener):

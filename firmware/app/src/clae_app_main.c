@@ -19,6 +19,7 @@
 #include "debug.h"
 
 #define DEG_TO_RAD 0.017453292f
+#define CLAE_APP_HASH_SHOWN 16 /* characters of the weights hash printed at start-up */
 
 static clae_robot_t robot;
 static clae_scratch_t scratch;
@@ -122,7 +123,17 @@ void appMain(void) {
   clae_app_set_weights_hash(m->source_sha256);
   clae_robot_init(&robot, m, clae_app_settings.neighbor_timeout_ms);
   clae_app_p2p_init((uint8_t)(configblockGetRadioAddress() & 0xFF));
-  DEBUG_PRINT("model %.16s..., steering %s\n", m->source_sha256, m->steer ? "on" : "absent");
+  /* the firmware's printf (eprintf) has no precision field: "%.16s" would loop forever, so
+   * the hash prefix is cut here and printed with a plain %s (firmware/tools/eprintf_check.py
+   * checks every format string the app prints against eprintf's rules) */
+  char hash[CLAE_APP_HASH_SHOWN + 1];
+  size_t shown = 0;
+  while (shown < CLAE_APP_HASH_SHOWN && m->source_sha256[shown] != '\0') {
+    hash[shown] = m->source_sha256[shown];
+    ++shown;
+  }
+  hash[shown] = '\0';
+  DEBUG_PRINT("model %s..., steering %s\n", hash, m->steer ? "on" : "absent");
   uint8_t was_enabled = 0;
   uint32_t step = 0;
   TickType_t wake = xTaskGetTickCount();

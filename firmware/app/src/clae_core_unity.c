@@ -1,5 +1,5 @@
 /* CLAE steering app: the portable core (firmware/core, on the include path through
- * EXTRA_CFLAGS) compiled as one unit inside the firmware's Kbuild tree. */
+ * src/Kbuild's ccflags-y) compiled as one unit inside the firmware's Kbuild tree. */
 #include "clae_base.c"
 #include "clae_behavior.c"
 #include "clae_cameras.c"

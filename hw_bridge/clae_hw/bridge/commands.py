@@ -15,6 +15,7 @@ from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 from clae_hw.bridge.errors import LinkTimeout
 
 SUPERVISOR_ARM = 0x01
+SUPERVISOR_EMERGENCY_STOP = 0x03
 SUPERVISOR_REPLY = 0x80
 SUPERVISOR_PROTOCOL = 12  # CRTP protocol version with the supervisor port
 SUPERVISOR_COMMAND = 1    # supervisor port channel of commands
@@ -53,8 +54,23 @@ def arm(cf: Any, label: str, on: bool = True, timeout: float = 0.25,
 
 
 def takeoff(cf: Any, height: float, duration: float) -> None:
-    """High-level take-off to ``height`` m in ``duration`` s."""
+    """High-level take-off to ``height`` m in ``duration`` s, after a notify-setpoint-stop:
+    any low-level setpoint since boot (cflib's ``close_link`` sends one) holds the
+    commander at CRTP priority, and the firmware then ignores the high-level commander."""
+    cf.commander.send_notify_setpoint_stop()
     cf.high_level_commander.takeoff(height, duration)
+
+
+def still_flying(cf: Any) -> bool:
+    """Whether the drone's supervisor counts it as flying (its state bitfield, CRTP
+    protocol 12 on); a drone that cannot say (older firmware, no reply) counts as flying,
+    so a caller waits its full time."""
+    if cf.platform.get_protocol_version() < SUPERVISOR_PROTOCOL:
+        return True
+    try:
+        return bool(cf.supervisor.is_flying)
+    except Exception:  # no reply in time: ask again
+        return True
 
 
 def land(cf: Any, duration: float, height: float = 0.0) -> None:
@@ -64,10 +80,15 @@ def land(cf: Any, duration: float, height: float = 0.0) -> None:
 
 
 def emergency_stop(cf: Any, enable: tuple[str, int] | None = None) -> None:
-    """One round of the emergency stop: CLAE off (``enable`` = (param name, type byte) set
-    to 0 by name, which needs no TOC; in force mode the core ignores the commander),
-    high-level ``stop()``, the stop setpoint, the notify-setpoint-stop and a disarm
-    request. Motors go off."""
+    """One round of the emergency stop: the supervisor's emergency stop (motors off and
+    locked until a reboot, whatever the controller asks), CLAE off (``enable`` = (param
+    name, type byte) set to 0 by name, which needs no TOC; in force mode the core ignores
+    the commander), high-level ``stop()``, the stop setpoint, the notify-setpoint-stop and
+    a disarm request. Motors go off."""
+    pk = CRTPPacket()
+    pk.set_header(CRTPPort.SUPERVISOR, SUPERVISOR_COMMAND)
+    pk.data = bytes((SUPERVISOR_EMERGENCY_STOP,))
+    cf.send_packet(pk)
     if enable is not None:
         cf.param.set_value_raw(enable[0], enable[1], 0)
     cf.high_level_commander.stop()

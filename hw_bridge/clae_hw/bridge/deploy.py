@@ -22,8 +22,10 @@ from clae_hw.bridge.link import Drone, SwarmLink
 from clae_hw.bridge.logs import DroneLogs, plan_blocks, toc_sizes
 from clae_hw.bridge.names import CONTROLLER, HIGH_LEVEL, OOT_CONTROLLER, WEIGHTS_HASH, AppNames
 from clae_hw.bridge.params import same
+from clae_hw.bridge.state import SwarmClock
 from clae_hw.bridge.swarmfile import DroneSpec, SwarmSpec
 from clae_hw.bridge.uploads import CONTROL_BLOCK, upload_world
+from clae_hw.bridge.watchdog import DroneDeadline
 
 #: firmware params set when the drone has them (recent firmware dropped enHighLevel: the
 #: high-level commander is always on)
@@ -199,9 +201,9 @@ def verify(link: SwarmLink, plan: DeployPlan, timeout: float = 20.0) -> None:
             if not _equal(drone, name, got, value):
                 differ.append(f"{name} = {got!r} (the swarm file wants {value!r})")
         if drone.logs is not None:
-            deadline = time.monotonic() + 1.5  # the control block runs at the slow rate
-            while not drone.state.view().packets.get(CONTROL_BLOCK) and \
-                    time.monotonic() < deadline:
+            # the control block runs at the slow rate; 1.5 s of the drone's time
+            deadline = DroneDeadline(SwarmClock([drone.state]), 1.5, backstop_rate=0.25)
+            while not drone.state.view().packets.get(CONTROL_BLOCK) and not deadline.passed():
                 time.sleep(0.02)
             values = drone.state.view().values
             counts = (values.get(names.obstacles), values.get(names.cameras))

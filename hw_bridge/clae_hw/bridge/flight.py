@@ -25,6 +25,16 @@ from where the drone is), ``clae.enable = 0`` (confirmed when the link answers, 
 blind) so that the PID controller flies that landing, then ``land`` again. Repeated every
 ``land_repeat`` s while the link is down or the drone does not descend, until it reports
 itself below 10 cm. Ctrl-C lands everything; a second Ctrl-C is the emergency stop.
+
+**Time.** Every wait of the phases (preflight, take-off and its grace, to the starts, the
+steered ``seconds``, the landing) is in the drones' own time: their log packets'
+timestamps (``SwarmClock``), with only a generous wall-clock backstop (``DroneDeadline``)
+for drones that send nothing at all; the safety checks' ages are in drone time too
+(``safety``). A real Crazyflie's clock runs at wall speed, so on hardware nothing changes;
+a software swarm on a loaded machine runs slower, and the flight stretches with it instead
+of failing. ``ClockMonitor`` warns, once per episode, when the drones' clocks run below
+``LAG_RATIO`` of wall time over ``LAG_WINDOW`` s (or the software swarm's ``sitl.lagMs``
+grows that fast); each episode is in the report (``FlightReport.clock_lags``).
 """
 
 from __future__ import annotations
@@ -41,9 +51,12 @@ from clae_hw.bridge import commands
 from clae_hw.bridge.errors import BridgeError
 from clae_hw.bridge.heartbeat import Heartbeat
 from clae_hw.bridge.link import Drone, SwarmLink
+from clae_hw.bridge.logs import SITL_LAG
 from clae_hw.bridge.names import AppNames
-from clae_hw.bridge.safety import ESTIMATE, LINK, SafetyPolicy, assess
+from clae_hw.bridge.safety import ESTIMATE, LINK, SafetyPolicy, assess, fresh
+from clae_hw.bridge.state import SwarmClock
 from clae_hw.bridge.swarmfile import FlightSettings, SwarmSpec
+from clae_hw.bridge.watchdog import DroneDeadline
 
 TICK = 0.01
 LANDED_Z = 0.1       # m: a drone this low (fresh estimate) is down
@@ -51,6 +64,12 @@ CLIMBED = 0.5        # fraction of the take-off height that counts as airborne
 TAKEOFF_SENDS = 8    # take-off commands at most per drone, one each 1/8 of the take-off time
 CLIMB_GRACE = 1.0    # s past the take-off time a drone still below CLIMBED may take to get there
 DESCENT = 0.02       # m: a landing drone that dropped less than this per check gets it again
+LAG_RATIO = 0.8      # drone clocks below this fraction of wall time: the bridge warns
+LAG_OK = 0.9         # at or above it again: that episode of lag is over
+LAG_WINDOW = 3.0     # s of wall time the clocks' rate is measured over
+PREFLIGHT_BACKSTOP = 0.25  # the preflight's wait ends in wall time at this drone-clock rate
+SETTLE_SECONDS = 3.0  # drone s a landed drone's supervisor may take to stop calling it flying
+SETTLE_POLL = 0.1     # s between asking the landed drones' supervisors
 
 
 @dataclass
@@ -61,6 +80,20 @@ class FlightEvent:
     drone: int | None
     kind: str
     message: str
+
+
+@dataclass
+class ClockLag:
+    """One episode of the drones' clocks behind wall time: when it was noticed (wall s
+    since the flight started), the rate then and the lowest seen (drone s per wall s), the
+    software swarm's ``sitl.lagMs`` then and at its end, and when it ended (None: lasted)."""
+
+    t: float
+    ratio: float
+    min_ratio: float
+    lag_ms: float | None = None
+    end_lag_ms: float | None = None
+    ended: float | None = None
 
 
 @dataclass
@@ -75,7 +108,9 @@ class FlightReport:
     seconds_flown: float = 0.0
     telemetry_steps: int = 0
     packets: dict[int, dict[str, int]] = field(default_factory=dict)
-    max_age: dict[int, float] = field(default_factory=dict)
+    max_age: dict[int, float] = field(default_factory=dict)   # drone s, at the end
+    clock_lags: list[ClockLag] = field(default_factory=list)
+    clock_ratio: float | None = None    # drone s per wall s from the take-off to the end
 
     def first(self, kind: str, drone: int | None = None) -> FlightEvent | None:
         """The first event of ``kind`` (for ``drone``)."""
@@ -101,8 +136,20 @@ class Lander(threading.Thread):
     def _height(self) -> tuple[float | None, bool]:
         view = self.drone.state.view()
         z = view.values.get("stateEstimate.z")
-        fresh = view.age <= self.flight.policy.max_age
-        return (z if z is not None and math.isfinite(z) else None), fresh
+        return (z if z is not None and math.isfinite(z) else None), \
+            fresh(view, self.flight.policy)
+
+    def _wait(self, seconds: float) -> bool:
+        """``seconds`` of this drone's time (wall time while its link is down, 4 x in any
+        case); True if the flight halted the landing meanwhile."""
+        deadline = DroneDeadline(SwarmClock([self.drone.state]), seconds, backstop_rate=0.25,
+                                 backstop_slack=0.0)
+        while not deadline.passed():
+            if self.halt.wait(TICK):
+                return True
+            if deadline.wall_elapsed() >= seconds and not self._height()[1]:
+                break
+        return self.halt.is_set()
 
     def _send_land(self, z: float | None) -> None:
         settings = self.flight.settings
@@ -113,13 +160,13 @@ class Lander(threading.Thread):
             commands.land(self.drone.cf, duration)
 
     def _attempt(self) -> None:
-        z, fresh = self._height()
+        z, is_fresh = self._height()
         self.attempts += 1
         self._send_land(z)
         params = self.drone.params
         enable = self.flight.names.param("enable")
         if params is not None and not self.enable_off:
-            if fresh:
+            if is_fresh:
                 try:
                     params.write(enable, 0)
                     self.enable_off = True
@@ -130,8 +177,8 @@ class Lander(threading.Thread):
                 params.send_write(enable, 0)
         self._send_land(z)
         what = "land commanded" if self.attempts == 1 else "land resent"
-        if fresh or self.attempts % 8 == 1:  # blind repeats: one line every 8th
-            link = "" if fresh else " (link down: sent blind)"
+        if is_fresh or self.attempts % 8 == 1:  # blind repeats: one line every 8th
+            link = "" if is_fresh else " (link down: sent blind)"
             self.flight.event(self.drone.index, what, f"{self.drone.label}: {what} (attempt "
                                                       f"{self.attempts}){link}: {self.reason}")
 
@@ -140,15 +187,15 @@ class Lander(threading.Thread):
         last_z: float | None = None
         try:
             self._attempt()
-            while not self.halt.wait(repeat):
-                z, fresh = self._height()
-                if fresh and z is not None and z < LANDED_Z and self.enable_off:
+            while not self._wait(repeat):
+                z, is_fresh = self._height()
+                if is_fresh and z is not None and z < LANDED_Z and self.enable_off:
                     self.landed_at = time.monotonic()
                     self.flight.event(self.drone.index, "landed", f"{self.drone.label}: down "
                                                                   f"(z = {z:.2f} m)")
                     return
                 stuck = last_z is not None and z is not None and last_z - z < DESCENT
-                if not fresh or not self.enable_off or stuck:
+                if not is_fresh or not self.enable_off or stuck:
                     self._attempt()
                 last_z = z
         except Exception as exc:  # a closed link: nothing more to send
@@ -178,6 +225,8 @@ class Flight:
         self._lock = threading.Lock()
         self._land_all_reason: str | None = None
         self.heartbeat = Heartbeat(link.drones)
+        self.clock = SwarmClock([d.state for d in link.drones])
+        self.monitor = ClockMonitor(self)
 
     # ------------------------------------------------------------------ events
     def event(self, drone: int | None, kind: str, message: str) -> None:
@@ -206,6 +255,7 @@ class Flight:
                 self.event(None, "interrupted", "Ctrl-C before take-off: nothing took off")
                 return self.report
             self._t0 = time.monotonic()
+            self._flight_start = (self._t0, self.clock.now())
             self.heartbeat.start()
             if self.telemetry is not None:
                 self.telemetry.start()
@@ -227,12 +277,13 @@ class Flight:
 
     # ------------------------------------------------------------------ phases
     def _preflight(self, timeout: float = 3.0) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not self.abort.is_set():
+        deadline = DroneDeadline(self.clock, timeout, backstop_rate=PREFLIGHT_BACKSTOP)
+        while not deadline.passed() and not self.abort.is_set():
             views = {d: d.state.view() for d in self.link.drones}
-            if all(v.age <= self.policy.max_age and v.finite() and
+            if all(fresh(v, self.policy) and v.finite() and
                    v.packets.get("control", 0) > 0 for v in views.values()):
                 break
+            self.monitor.check()
             time.sleep(0.02)
         problems = []
         for drone in self.link.drones:
@@ -266,17 +317,17 @@ class Flight:
         self.event(None, "takeoff", f"take-off to {height:g} m in {duration:g} s "
                                     f"({len(self.active)} drones)")
         start_z = {d.index: _z(d) for d in self.active}
-        now = time.monotonic()
-        end, gap = now + duration, duration / TAKEOFF_SENDS
-        sent = {d.index: (1, now) for d in self.active}  # sends so far, the last one's time
-        while time.monotonic() < end and not self.abort.is_set():
+        deadline = DroneDeadline(self.clock, duration)  # the drones' time from here on
+        gap = duration / TAKEOFF_SENDS
+        sent = {d.index: (1, 0.0) for d in self.active}  # sends so far, the last one's time
+        while not deadline.passed() and not self.abort.is_set():
             self._tick()
-            now = time.monotonic()
+            now = deadline.elapsed()
             for drone in list(self.active):  # resend to a drone that has not started to climb
                 count, last = sent[drone.index]
                 if count < TAKEOFF_SENDS and now - last >= gap \
                         and _z(drone) - start_z[drone.index] < 0.05 * height:
-                    commands.takeoff(drone.cf, height, max(end - now, 0.2))
+                    commands.takeoff(drone.cf, height, max(deadline.remaining(), 0.2))
                     sent[drone.index] = (count + 1, now)
             time.sleep(TICK)
 
@@ -327,8 +378,8 @@ class Flight:
             thread.start()
             pending[drone.index] = thread
         self.event(None, "steering", f"{enable} = 1: CLAE flies ({seconds:g} s)")
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not self.abort.is_set() and self.active and \
+        deadline = DroneDeadline(self.clock, seconds)  # seconds of the drones' time
+        while not deadline.passed() and not self.abort.is_set() and self.active and \
                 self._land_all_reason is None:
             for index, thread in list(pending.items()):
                 if not thread.is_alive():
@@ -340,7 +391,11 @@ class Flight:
                                                            f"({failures[index]})")
             self._tick()
             time.sleep(TICK)
-        self.report.seconds_flown = seconds - max(end - time.monotonic(), 0.0)
+        self.report.seconds_flown = min(deadline.elapsed(), seconds)
+        if deadline.backstopped() and deadline.elapsed() < seconds:
+            self.event(None, "warning", f"the drones' clocks advanced {deadline.elapsed():.2f} "
+                                        f"s in {deadline.wall_elapsed():.1f} s of wall time: "
+                                        "the steered run ended by the wall-clock backstop")
         if self.abort.is_set():
             self.report.outcome = "interrupted"
             self.event(None, "interrupted", "Ctrl-C: landing every drone")
@@ -350,8 +405,8 @@ class Flight:
     def _tick_for(self, seconds: float, until: Callable[[], bool] = lambda: False) -> None:
         """Run the safety checks and the telemetry every tick for ``seconds``, or until
         ``until()`` or an abort."""
-        end = time.monotonic() + seconds
-        while not until() and time.monotonic() < end and not self.abort.is_set():
+        deadline = DroneDeadline(self.clock, seconds)
+        while not until() and not deadline.passed() and not self.abort.is_set():
             self._tick()
             time.sleep(TICK)
 
@@ -362,6 +417,7 @@ class Flight:
                 self._exclude(drone, *verdict)
         if self.telemetry is not None:
             self.telemetry.publish()
+        self.monitor.check()
 
     def _exclude(self, drone: Drone, kind: str, why: str) -> None:
         if drone not in self.active:
@@ -387,8 +443,8 @@ class Flight:
         for drone in list(self.active):
             self.active.remove(drone)
             self._land(drone, "end of the run" if not self.abort.is_set() else "Ctrl-C")
-        deadline = time.monotonic() + self.settings.land_seconds + 2.0
-        while time.monotonic() < deadline:
+        deadline = DroneDeadline(self.clock, self.settings.land_seconds + 2.0)
+        while not deadline.passed():
             if self.emergency.is_set():
                 self._emergency_stop()
                 return
@@ -396,6 +452,7 @@ class Flight:
                 break
             if self.telemetry is not None:
                 self.telemetry.publish()
+            self.monitor.check()
             time.sleep(TICK)
         for lander in self.landers.values():
             lander.halt.set()
@@ -410,10 +467,23 @@ class Flight:
             if not outcome.ok:
                 self.event(drone.index, "warning", f"{drone.label}: disarm not confirmed "
                                                    f"({outcome.error})")
+        self._settle(down)
         for drone in self.link.drones:
             if drone.index in self.landers and self.landers[drone.index].landed_at is None:
                 self.event(drone.index, "warning", f"{drone.label}: landing NOT confirmed "
                                                    "(no data from it): check it")
+
+    def _settle(self, drones: list[Drone]) -> None:
+        """Keep the links open until the supervisor of every landed drone says it is not
+        flying (at most ``SETTLE_SECONDS`` of drone time). The firmware counts a drone as
+        flying for 2 s after its motors stop, and locks a flying drone whose setpoint is 2 s
+        old until a reboot; cflib's ``close_link`` leaves such a setpoint behind."""
+        deadline = DroneDeadline(self.clock, SETTLE_SECONDS)
+        waiting = list(drones)
+        while waiting and not deadline.passed():
+            waiting = [d for d in waiting if commands.still_flying(d.cf)]
+            if waiting:
+                time.sleep(SETTLE_POLL)
 
     def _emergency_stop(self) -> None:
         self.report.outcome = "emergency stop"
@@ -430,12 +500,89 @@ class Flight:
         for drone in self.link.drones:
             view = drone.state.view()
             report.packets[drone.index] = view.packets
-            report.max_age[drone.index] = view.age
+            report.max_age[drone.index] = view.drone_age
             lander = self.landers.get(drone.index)
             report.landed[drone.index] = lander is not None and lander.landed_at is not None
             report.land_attempts[drone.index] = lander.attempts if lander else 0
         if self.telemetry is not None:
             report.telemetry_steps = self.telemetry.steps
+        start = getattr(self, "_flight_start", None)
+        if start is not None:
+            wall = time.monotonic() - start[0]
+            if wall > 0:
+                report.clock_ratio = (self.clock.now() - start[1]) / wall
+        self.monitor.close()
+
+
+class ClockMonitor:
+    """Whether the drones' clocks keep up with wall time: samples of the swarm's drone
+    time (and the largest ``sitl.lagMs``, where the drones log it) at most every 0.2 s;
+    over the last ``LAG_WINDOW`` s, a rate below ``LAG_RATIO`` (or ``sitl.lagMs`` growing by
+    more than ``1 - LAG_RATIO`` of the wall time) starts an episode of lag, warned about
+    once; a rate of ``LAG_OK`` or more again ends it. Only while some drone's data is
+    fresh (a lost link is not a slow clock)."""
+
+    def __init__(self, flight: Flight, wall: Callable[[], float] = time.monotonic) -> None:
+        self.flight = flight
+        self._wall = wall
+        self._samples: list[tuple[float, float, float | None]] = []
+        self.current: ClockLag | None = None
+
+    def _lag_ms(self) -> float | None:
+        values = [d.state.view().values.get(SITL_LAG) for d in self.flight.link.drones]
+        known = [v for v in values if v is not None and math.isfinite(v)]
+        return max(known) if known else None
+
+    def check(self) -> float | None:
+        """Sample; the rate over the window (None: too little data yet)."""
+        now = self._wall()
+        samples = self._samples
+        if samples and now - samples[-1][0] < 0.2:
+            return None
+        views = [d.state.view() for d in self.flight.link.drones]
+        if not any(fresh(v, self.flight.policy) for v in views):
+            samples.clear()  # no data: nothing to say about the clocks
+            return None
+        samples.append((now, self.flight.clock.now(), self._lag_ms()))
+        while len(samples) > 2 and samples[1][0] <= now - LAG_WINDOW:
+            samples.pop(0)
+        (w0, d0, l0), (w1, d1, l1) = samples[0], samples[-1]
+        span = w1 - w0
+        if span < 0.9 * LAG_WINDOW:
+            return None
+        ratio = (d1 - d0) / span
+        growing = l0 is not None and l1 is not None and \
+            (l1 - l0) / 1000.0 > (1.0 - LAG_RATIO) * span
+        self._judge(ratio, span, d1 - d0, l1, growing)
+        return ratio
+
+    def _judge(self, ratio: float, span: float, drone_s: float, lag_ms: float | None,
+               growing: bool) -> None:
+        flight = self.flight
+        t = now = self._wall() - flight._t0
+        lag = f"; sitl.lagMs {lag_ms:.0f} ms" if lag_ms else ""  # software swarms only
+        if self.current is None and (ratio < LAG_RATIO or growing):
+            self.current = ClockLag(t, ratio, ratio, lag_ms)
+            flight.report.clock_lags.append(self.current)
+            flight.event(None, "clock lag",
+                         f"WARNING: the drones' clocks run behind wall time: {ratio:.2f} of "
+                         f"wall speed ({drone_s:.2f} s of drone time in {span:.2f} s{lag}); "
+                         "a loaded machine? The flight's waits follow the drones' clocks "
+                         "(it stretches)")
+        elif self.current is not None:
+            self.current.min_ratio = min(self.current.min_ratio, ratio)
+            self.current.end_lag_ms = lag_ms
+            if ratio >= LAG_OK and not growing:
+                self.current.ended = now
+                flight.event(None, "clock ok", f"the drones' clocks keep up again: "
+                                               f"{ratio:.2f} of wall speed (lowest "
+                                               f"{self.current.min_ratio:.2f}{lag})")
+                self.current = None
+
+    def close(self) -> None:
+        """The last figures of an episode still going on."""
+        if self.current is not None:
+            self.current.end_lag_ms = self._lag_ms()
 
 
 def _z(drone: Drone) -> float:

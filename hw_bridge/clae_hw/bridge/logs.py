@@ -2,7 +2,9 @@
 
 The state estimate comes at ``state_hz`` (100 Hz by default) in two blocks (position and
 velocity; attitude and battery), the app's variables at ``slow_hz`` (10 Hz): the controller
-block (motor forces, flags, mode, obstacle and camera counts), the edit params and the
+block (motor forces, flags, mode, obstacle and camera counts, and the software swarm's
+``sitl.lagMs`` where the TOC has it: how far its clock is behind wall time), the edit
+params and the
 selected latents, split over as many 26-byte blocks as they need. Names come from
 ``AppNames`` (the app source); types and sizes from the drone's own log TOC. cflib never
 resends over UDP, so a block whose start was not confirmed is started again.
@@ -22,6 +24,7 @@ from clae_hw.bridge.names import STATE, VBAT, AppNames
 from clae_hw.bridge.state import STATE_BLOCK, DroneState
 
 MAX_BLOCK_BYTES = LogConfig.MAX_LEN  # 26: a log packet's payload after id and timestamp
+SITL_LAG = "sitl.lagMs"  # the software swarm's clock behind wall time (ms; no real drone's)
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ def plan_blocks(names: AppNames, sizes: dict[str, int], *, edit_params: int, lat
     blocks = [BlockPlan(STATE_BLOCK, fast, STATE[:6]), BlockPlan("attitude", fast,
                                                                 (*STATE[6:], VBAT))]
     control = [v for v in (*names.forces, names.flags, names.mode, names.obstacles,
-                           names.cameras) if v in sizes]
+                           names.cameras, SITL_LAG) if v in sizes]
     blocks += pack_blocks("control", control, sizes, slow)
     edits = [v for v in names.edit_params[:edit_params] if v in sizes]
     blocks += pack_blocks("edit", edits, sizes, slow)

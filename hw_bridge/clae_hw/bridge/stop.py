@@ -1,11 +1,14 @@
-"""``clae hw stop``: the emergency stop for every drone at once, best effort.
+"""The emergency stop through cflib: ``stop_drones`` over connected links (``clae hw fly``'s
+second Ctrl-C), ``stop_uris`` from a fresh process for the links that ``clae hw stop``
+(``clae_hw.estop``, standard library only, for ``udp://`` and ``radio://``) hands to cflib.
 
 Each drone gets, in its own thread, a few rounds of ``commands.emergency_stop``: CLAE off
 (``clae.enable = 0`` set by name, no TOC needed), high-level ``stop()``, the stop setpoint,
 notify-setpoint-stop and a disarm request; none of these is answered, so they are repeated.
-From a separate process (``stop_uris``) a link is opened without waiting for the connection
-(cflib's ``open_link`` returns once the link driver is up, before any TOC), so drones whose
-link is down cost nothing and hold nobody up.
+``stop_uris`` opens a link without waiting for the connection (cflib's ``open_link``
+returns once the link driver is up, before any TOC), so drones whose link is down cost
+nothing and hold nobody up; it says only whether the rounds were sent, not whether they
+arrived.
 """
 
 from __future__ import annotations

@@ -1,7 +1,15 @@
-"""Bounded calls: every blocking cflib call of the bridge runs under a timeout.
+"""Bounded calls: every blocking cflib call of the bridge runs under a timeout; and
+deadlines in the drones' own time.
 
 cflib has no timeouts of its own over UDP (``open_link`` can block forever when a reply is
 lost), so the bridge runs such calls in daemon threads and stops waiting after a deadline.
+
+A flight's waits (take-off, to the starts, the steered seconds, the landing) are in the
+drones' time (``DroneDeadline``, on a ``SwarmClock``: their log timestamps): a real
+Crazyflie's clock runs at wall speed, a software swarm on a loaded machine slower, and then
+the flight stretches with it instead of failing. A wall-clock backstop (the same seconds
+at ``BACKSTOP_RATE`` of wall speed, plus ``BACKSTOP_SLACK``) ends a wait whose drones send
+nothing at all.
 """
 
 from __future__ import annotations
@@ -16,6 +24,44 @@ from clae_hw.bridge.errors import LinkTimeout
 
 T = TypeVar("T")
 K = TypeVar("K")
+
+BACKSTOP_RATE = 0.1   # a drone-time wait ends in wall time once the drones ran this slow
+BACKSTOP_SLACK = 2.0  # s of wall time added to every backstop
+
+
+class DroneDeadline:
+    """``seconds`` of drone time from now on ``clock`` (anything with ``now()`` in
+    seconds, such as ``SwarmClock``), or the wall-clock backstop, whichever comes first."""
+
+    def __init__(self, clock: Any, seconds: float, *, backstop_rate: float = BACKSTOP_RATE,
+                 backstop_slack: float = BACKSTOP_SLACK,
+                 wall: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock
+        self.seconds = seconds
+        self._wall = wall
+        self.start = clock.now()
+        self.wall_start = wall()
+        self.backstop = seconds / backstop_rate + backstop_slack
+
+    def elapsed(self) -> float:
+        """Drone seconds since the deadline was set."""
+        return max(self.clock.now() - self.start, 0.0)
+
+    def remaining(self) -> float:
+        """Drone seconds left (0 once passed)."""
+        return max(self.seconds - self.elapsed(), 0.0)
+
+    def wall_elapsed(self) -> float:
+        """Wall seconds since the deadline was set."""
+        return self._wall() - self.wall_start
+
+    def backstopped(self) -> bool:
+        """Whether the wall-clock backstop has passed."""
+        return self.wall_elapsed() >= self.backstop
+
+    def passed(self) -> bool:
+        """Whether ``seconds`` of drone time, or the backstop, have passed."""
+        return self.elapsed() >= self.seconds or self.backstopped()
 
 
 def call_with_timeout(fn: Callable[[], T], timeout: float, what: str) -> T:

@@ -428,7 +428,9 @@ class SoftCrazyflie:
 
     def _on_supervisor(self, channel: int, data: bytes, head: int) -> None:
         if channel == 0 and data and data[0] == SUPERVISOR_GET_STATE:
-            bits = 0b1 | (int(self.armed) << 1) | (int(self.armed) << 3)
+            info = getattr(self.model, "supervisor_info", None)
+            bits = info() if info is not None else \
+                0b1 | (int(self.armed) << 1) | (int(self.armed) << 3)
             self._send(Port.SUPERVISOR, channel,
                        struct.pack("<BH", SUPERVISOR_REPLY | SUPERVISOR_GET_STATE, bits))
             return
@@ -451,6 +453,9 @@ class SoftCrazyflie:
             self.armed = command.arm
         self.stats[type(command).__name__] += 1
         self.model.on_command(command)  # before the reply: what is confirmed has happened
+        supervisor = getattr(self.model, "supervisor", None)
+        if isinstance(command, Arm) and supervisor is not None:
+            self.armed = supervisor.armed  # the supervisor decides (auto-arming, states)
         if isinstance(command, Arm) and port == Port.SUPERVISOR:
             self._send(Port.SUPERVISOR, channel,
                        bytes((SUPERVISOR_REPLY | data[0], 1, int(self.armed))))

@@ -41,11 +41,15 @@ import torch
 
 from clae_hw.bridge.bundle import logged_edit_sources
 from clae_hw.bridge.heartbeat import HEARTBEAT
-from clae_hw.commands import Command
+from clae_hw.commands import Command, GoTo, Land, Stop, Takeoff
 from clae_hw.sitl.clae_app import EDIT_FORM_IDS, LOG_PARAMS, ClaeAppModel
+from clae_hw.sitl.hover import TICK_S
 from clae_sdk.sim.rotation import yaw_matrix
 
 TICK_MS = 10
+MOTORS_OFF = -1.0                    # the action of zero motor force
+GYRO_RANGE = math.radians(2000.0)    # rad/s: the BMI088's full scale; the simulator's rates
+                                     # after a contact exceed it, a real gyro's reading cannot
 LANDED_HEIGHT = 0.05
 STOP_FLAGS = 0x0001 | 0x0040         # CLAE_FLAG_STATE_INVALID | CLAE_FLAG_BASE_NONFINITE
 MODES = {"off": 0, "flying": 1, "landing": 2, "landed": 3}   # log claeCtl.mode
@@ -114,7 +118,8 @@ class CoreDrone(ClaeAppModel):
     def on_command(self, command: Command) -> None:
         """High-level commands start from where the drone is now."""
         with self._lock:
-            self.hold()
+            if isinstance(command, Takeoff | Land | GoTo | Stop):
+                self.hold()
             super().on_command(command)
 
     def on_appchannel(self, data: bytes) -> None:
@@ -175,21 +180,44 @@ class CoreDrone(ClaeAppModel):
     def hold(self) -> None:
         """The high-level commander holds the drone where it is."""
         pos, yaw = self.world.pose(self.index)
-        now, yaw_deg = self._now(), math.degrees(yaw)  # segments keep degrees
-        self._seg = (now, pos, yaw_deg, now, pos, yaw_deg)
+        self.place(pos, math.degrees(yaw))  # segments keep degrees
+
+    def advance(self) -> None:
+        """The kinematic model's ticks, only while it flies the drone (the commander's
+        flight); otherwise the world ticks the supervisor (``follow``)."""
+        if self.mode == "off":
+            super().advance()
+
+    def follow(self, pos: tuple[float, float, float], yaw: float, motors_on: bool,
+               acc_z: float) -> bool:
+        """Tick the supervisor and commander up to now for a drone that something other
+        than the kinematic model flies (the core, the app's landing), at ``pos`` / ``yaw``
+        (rad); whether the supervisor lets its motors run."""
+        with self._lock:
+            self.motors_on, self.acc_z = motors_on, acc_z
+            due = int(self._now() / TICK_S + 1e-9)
+            while self._tick < due:
+                self._tick += 1
+                self.step_tick(kinematic=False)
+            self._pos, self._yaw = list(pos), math.degrees(yaw)
+            return self.supervisor.motors_may_run
 
     def kinematic_pose(self, t: float) -> tuple[tuple[float, ...], float, tuple[float, ...]]:
-        """Position, yaw (rad) and velocity at ``t`` s of a drone the core does not fly."""
+        """Position, yaw (rad) and velocity at ``t`` s of a drone the core does not fly:
+        the app's own landing, or the kinematic model under the commander."""
         if self.mode in ("landing", "landed") and self._landing is not None:
             t0, (x, y, z0), yaw = self._landing
             speed = max(float(self.params["clae.landVz"]), 0.05)
             z = z0 - speed * (t - t0)
             if z < LANDED_HEIGHT or self.mode == "landed":
                 self.mode = "landed"
+                self.follow((x, y, 0.0), yaw, False, 1.0)
                 return (x, y, 0.0), yaw, (0.0, 0.0, 0.0)
+            self.follow((x, y, z), yaw, True, 1.0)
             return (x, y, z), yaw, (0.0, 0.0, -speed)
-        pos, yaw_deg = self._position(t)
-        return pos, math.radians(yaw_deg), self._velocity(t)
+        with self._lock:
+            self.advance()
+            return tuple(self._pos), math.radians(self._yaw), tuple(self._vel)
 
     def targets(self) -> tuple[list[float], list[float]]:
         """Goal and v* from the params."""
@@ -221,6 +249,8 @@ class CoreDrone(ClaeAppModel):
     def log_value(self, name: str) -> float:
         """The app's log variables: edit params, selected latents and motor forces of the
         last core step; the rest as ``HoverModel`` serves them."""
+        if name == "sitl.lagMs":  # the software swarm's own: its clock behind wall time
+            return float(self.world.lag_ms)
         out = self._out
         if out is not None:
             for prefix, key in (("claeEdit.p", "params"), ("claeLat.l", "selected"),
@@ -315,6 +345,11 @@ class SimWorld:
             actions = np.zeros((self.num_drones, 4), np.float32)
             if flown:
                 self._core_step(flown, pos, vel, rot, omega, actions, now)
+            for i in flown:  # the supervisor stops the motors whatever the core asks
+                yaw = math.atan2(float(rot[i, 1, 0]), float(rot[i, 0, 0]))
+                if not self.drones[i].follow(tuple(pos[i].tolist()), yaw, True,
+                                             float(rot[i, 2, 2])):
+                    actions[i] = MOTORS_OFF
             flying = np.array([i in flown and d.mode == "flying"
                                for i, d in enumerate(self.drones)])
             if self._rows is not None:
@@ -341,7 +376,8 @@ class SimWorld:
             active = np.zeros(n, np.int32)
             active[members] = 1
             started = time.perf_counter()
-            out = core.swarm_step_active(active, steer, pos, vel, rot, omega, goals, v_refs,
+            gyro = np.clip(omega, -GYRO_RANGE, GYRO_RANGE)  # what a saturated gyro reads
+            out = core.swarm_step_active(active, steer, pos, vel, rot, gyro, goals, v_refs,
                                          now)
             step_us = int((time.perf_counter() - started) * 1e6 / len(members))
             for i in members:
@@ -404,17 +440,37 @@ class SimWorld:
     def _run(self) -> None:
         period = TICK_MS / 1000.0
         deadline = time.monotonic()
-        while not self._halt.is_set():
-            self.step()
-            deadline += period
-            wait = deadline - time.monotonic()
-            if wait < -10 * period:  # far behind: drop the debt rather than race
-                self.overruns += 1
-                deadline = time.monotonic()
-            # even when behind, pause: the servers' thread needs the interpreter to send the
-            # drones' log data (a world that never pauses starves it, and the ground station
-            # then sees every link as lost)
-            self._halt.wait(max(wait, MIN_PAUSE))
+        self._stepping = (deadline, self.tick, None)  # lag_ms counts from here
+        try:
+            while not self._halt.is_set():
+                self.step()
+                deadline += period
+                wait = deadline - time.monotonic()
+                if wait < -10 * period:  # far behind: drop the debt rather than race (the
+                    self.overruns += 1   # world's clock stays behind: lag_ms says by how much)
+                    deadline = time.monotonic()
+                # even when behind, pause: the servers' thread needs the interpreter to send
+                # the drones' log data (a world that never pauses starves it, and the ground
+                # station then sees every link as lost)
+                self._halt.wait(max(wait, MIN_PAUSE))
+        finally:
+            started, tick, _ = self._stepping
+            self._stepping = (started, tick, time.monotonic())
+
+    # (wall time the thread began stepping, the tick then, wall time it stopped or None)
+    _stepping: tuple[float, int, float | None] | None = None
+
+    @property
+    def lag_ms(self) -> int:
+        """How far the world's clock is behind wall time (ms, >= 0): wall time since the
+        thread began stepping (to its end) minus the world time stepped since; 0 for a
+        world stepped by hand. Served as the log variable ``sitl.lagMs``."""
+        stepping = self._stepping
+        if stepping is None:
+            return 0
+        started, tick, stopped = stepping
+        wall_ms = ((stopped if stopped is not None else time.monotonic()) - started) * 1000.0
+        return max(int(wall_ms) - (self.tick - tick) * TICK_MS, 0)
 
     def close(self) -> None:
         """Stop the stepping thread (again: nothing)."""
