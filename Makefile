@@ -1,4 +1,5 @@
 # make demo: set up .venv and run the demo.  make test: set up .venv and run the tests.
+# make test-ray: the Ray extra and the tests on a local two-node Ray cluster (tests/ray).
 # make firmware-toolchain: Debian's ARM cross compiler and QEMU for the firmware tests.
 # make mutants: the mutation score of the numeric core (mutmut), into docs/benchmarks.md.
 PYTHON ?= python3.11
@@ -7,7 +8,7 @@ PY := $(VENV)/bin/python
 PLUGIN_DIRS := $(sort $(dir $(wildcard plugins/*/pyproject.toml examples/*/pyproject.toml hw_bridge/pyproject.toml)))
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint setup clean firmware-toolchain mutants
+.PHONY: demo test test-ray lint setup clean firmware-toolchain mutants
 
 setup: $(STAMP)
 
@@ -25,6 +26,11 @@ demo: $(STAMP)
 # two workers, one per core; a test file's tests stay together (its fixtures are made once)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile
+
+# the Ray engine on a real two-node Ray cluster on this machine (tests/ray; not in `make test`)
+test-ray: $(STAMP)
+	$(PY) -m pip install -q -e '.[ray]'
+	CLAE_RAY_TESTS=1 $(PY) -m pytest -p no:cacheprovider tests/ray
 
 # mutmut over the numeric core with its fast tests (about 15 min on 2 cores)
 mutants: $(STAMP)

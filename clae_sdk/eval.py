@@ -54,6 +54,10 @@ class PolicyDriver(EpisodeDriver):
         return self.policy(sim.obs)
 
 
+Outcomes = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
+"""Per episode and robot: collision-free, success, final goal distance, first time at goal."""
+
+
 @torch.no_grad()
 def run_episodes(
     driver: EpisodeDriver,
@@ -69,24 +73,60 @@ def run_episodes(
     label: str | None = None,
 ) -> EpisodeMetrics:
     """Run ``episodes`` deterministic episodes driven by ``driver``; the general metrics."""
+    return summarize(*episode_outcomes(driver, scenario, episodes, seed, batch, num_drones,
+                                       episode_seconds, device, progress, telemetry, label))
+
+
+def episode_batches(episodes: int, batch: int = DEFAULT_BATCH) -> int:
+    """How many simulator batches ``episodes`` episodes take."""
+    batch = min(batch, episodes)
+    return (episodes + batch - 1) // batch
+
+
+@torch.no_grad()
+def episode_outcomes(
+    driver: EpisodeDriver,
+    scenario: str = "o_random",
+    episodes: int = 1000,
+    seed: int = DEFAULT_SEED,
+    batch: int = DEFAULT_BATCH,
+    num_drones: int = 8,
+    episode_seconds: float = 15.0,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+    telemetry: SimTelemetry | None = None,
+    label: str | None = None,
+    batches: range | None = None,
+) -> Outcomes:
+    """:func:`run_episodes`' outcomes of every episode, in order. The sharding hook:
+    ``batches`` runs only those simulator batches (a range of ``0 ..
+    episode_batches(episodes, batch)``); the ones before are reset and started but not
+    stepped (the step counter moved on as if they were), so each batch sees exactly the
+    worlds, references and simulator state it sees in a whole evaluation."""
     batch = min(batch, episodes)
     sim = Simulator(batch, num_drones, scenario, noise=False, seed=seed, device=device,
                     episode_seconds=episode_seconds)
     radius = sim.config.success_radius
     parts: dict[str, list[torch.Tensor]] = {"free": [], "success": [], "dist": [], "first": []}
-    chunks = (episodes + batch - 1) // batch
+    chunks = episode_batches(episodes, batch)
+    batches = range(chunks) if batches is None else batches
+    steps = sim.config.episode_steps
     with progress_bar(progress) as bar:
         task = bar.add_task(label or f"evaluate on {scenario}",
-                            total=chunks * sim.config.episode_steps, info="")
-        for chunk in range(chunks):
+                            total=len(batches) * steps, info="")
+        for chunk in range(min(chunks, batches.stop)):
             if chunk:
                 sim.reset()
             keep = min(batch, episodes - chunk * batch)
-            timer = GoalTimer((batch, num_drones), sim.device)
             driver.start(sim, keep)
+            if chunk not in batches:
+                state = sim.state_dict()
+                sim.load_state_dict({**state, "steps": state["steps"] + steps})
+                continue
+            timer = GoalTimer((batch, num_drones), sim.device)
             if telemetry is not None:
                 telemetry.start(sim)
-            for _ in range(sim.config.episode_steps):
+            for _ in range(steps):
                 actions = driver.act(sim)
                 sim.step(actions)
                 timer.update(sim.state.goal_distance, sim.state.time, radius)
@@ -101,7 +141,7 @@ def run_episodes(
             parts["success"].append(out.success[:keep].cpu())
             parts["dist"].append(out.goal_distance[:keep].cpu())
             parts["first"].append(timer.first[:keep].cpu())
-    return summarize(*(torch.cat(parts[k]) for k in ("free", "success", "dist", "first")))
+    return tuple(torch.cat(parts[k]) for k in ("free", "success", "dist", "first"))
 
 
 def evaluate_policy(

@@ -22,6 +22,7 @@ def _add_builtin_commands(app: typer.Typer) -> None:
     from clae_sdk.cli import sae as sae_cmd
     from clae_sdk.cli import sim as sim_cmd
     from clae_sdk.cli import steer as steer_cmd
+    from clae_sdk.cli import sweep as sweep_cmd
     from clae_sdk.cli import telemetry as telemetry_cmd
 
     app.command("plugins")(plugins_cmd.plugins)
@@ -32,6 +33,7 @@ def _add_builtin_commands(app: typer.Typer) -> None:
     app.command("eval")(eval_cmd.evaluate)
     app.command("run")(runfile_cmd.run)
     app.command("reproduce")(reproduce_cmd.reproduce)
+    app.command("sweep")(sweep_cmd.sweep)
     app.command("ship")(reproduce_cmd.ship)
     app.command("demo")(demo_cmd.demo)
     app.add_typer(sim_cmd.app, name="sim")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from clae_sdk.cli.runfile import QUICK_HELP
+from clae_sdk.cli.runfile import QUICK_HELP, RAY_HELP
 
 
 def reproduce(
@@ -25,9 +25,11 @@ def reproduce(
         help="Also copy the figures (OUT/figures) here as BEHAVIOR_NAME.png, e.g. "
              "docs/images for the results page.")] = None,
     jobs: Annotated[int | None, typer.Option(
-        help="Runs at once, each in its own process at its run file's threads (default: "
-             "the behavior's reproduce.toml 'jobs', 1 if it gives none). The results do "
-             "not depend on it.", min=1)] = None,
+        help="At most N stages at once, each in a worker at its run file's threads "
+             "(default: the behavior's reproduce.toml 'jobs', 1 if it gives none; with "
+             "--ray, as many as the cluster takes). 1 without --ray: one run after "
+             "another in this process. The results do not depend on it.", min=1)] = None,
+    ray: Annotated[str | None, typer.Option(help=RAY_HELP, metavar="ADDRESS")] = None,
 ) -> None:
     """Collect -> SAE -> probe -> train -> eval for every method of BEHAVIOR's table
     ((a) velocity, (b) formation, (c) stealth), sharing the data, SAE and probe; prints the
@@ -48,7 +50,7 @@ def reproduce(
         todo = [(behavior, out or Path("runs") / "reproduce" / f"{behavior}{suffix}")]
     for name, where in todo:
         results = run_all(name, where, quick=quick, resume=resume, echo=typer.echo, docs=docs,
-                          jobs=jobs)
+                          jobs=jobs, ray=ray, use_ray=ray is not None)
         print_table(results, where / table_stem(name), manifest_title(name))
 
 

@@ -8,6 +8,11 @@ from typing import Annotated
 import typer
 
 QUICK_HELP = "Scale every budget down (tests, smoke runs; see docs/runs.md)."
+RAY_HELP = ("Run every stage as a Ray task on the Ray cluster at ADDRESS (as ray.init takes "
+            "it: host:port, 'auto' for the one 'ray start' made here, 'local' to start a "
+            "local Ray); the run directory must be on storage every node shares. Needs "
+            "pip install 'clae-sdk[ray]'.")
+JOBS_HELP = "At most N stages at once (default: as many as the workers take)."
 
 
 def run(
@@ -23,6 +28,8 @@ def run(
     set_: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a field of the file, SECTION.FIELD=VALUE (a TOML value, e.g. "
                       "steer.total_steps=8192 or steer.head=gaussian); repeatable.")] = None,
+    ray: Annotated[str | None, typer.Option(help=RAY_HELP, metavar="ADDRESS")] = None,
+    jobs: Annotated[int | None, typer.Option(help=JOBS_HELP, min=1)] = None,
 ) -> None:
     """Collect -> SAE -> probe -> steer -> eval, as RUN.toml says, into the run directory."""
     from clae_sdk.runfile import config_toml, load_run_config
@@ -32,7 +39,14 @@ def run(
     if print_config:
         typer.echo(config_toml(cfg), nl=False)
         return
-    summary = run_pipeline(cfg, resume=resume, echo=typer.echo)
+    if ray is None and jobs is None:
+        summary = run_pipeline(cfg, resume=resume, echo=typer.echo)
+    else:
+        from clae_sdk.runfile.engine import Invocation, make_executor, run_invocations
+
+        with make_executor(ray, jobs, use_ray=ray is not None) as executor:
+            summary = run_invocations([Invocation(cfg, resume)], executor, jobs,
+                                      typer.echo)[0] or {"eval": {}}
     for method, metrics in summary["eval"].items():
         shown = ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()
                           if isinstance(v, float))

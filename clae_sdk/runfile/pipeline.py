@@ -98,16 +98,21 @@ def _check_reused(ctx: RunContext, stage: Stage) -> str:
     return str(path)
 
 
-def _after_sae(ctx: RunContext) -> None:
-    """The SAE size is known now: latents and k are checked before any steering."""
+def after_stage(ctx: RunContext, stage: Stage) -> None:
+    """The check a finished stage allows: after ``sae`` the SAE size is known, so latents
+    and k are checked before any steering."""
+    if stage.name != "sae":
+        return
     known = known_d_sae(ctx.cfg)
     if known is None:
         raise ClaeError(f"{ctx.cfg.source}: sae.path: {ctx.sae_dir} is not an SAE directory")
     check_sae_size(ctx.cfg, *known)
 
 
-def run_stage(ctx: RunContext, stage: Stage, log: StageLog, echo: Echo, label: str) -> None:
-    """Reuse, skip or run one stage, and log what happened."""
+def perform_stage(ctx: RunContext, stage: Stage, echo: Echo, label: str
+                  ) -> tuple[str, float, str]:
+    """Reuse, skip or run one stage: its status (``reused``, ``skipped``, ``done``),
+    seconds and output."""
     start = time.perf_counter()
     if stage.reused(ctx) is not None:
         status, output = "reused", _check_reused(ctx, stage)
@@ -117,11 +122,25 @@ def run_stage(ctx: RunContext, stage: Stage, log: StageLog, echo: Echo, label: s
         echo(f"{label} {stage.name}: running")
         stage.run(ctx)
         status, output = "done", str(stage.output(ctx))
-    seconds = time.perf_counter() - start
-    log.record(stage.name, status, seconds, output)
+    return status, time.perf_counter() - start, output
+
+
+def stage_note(name: str, status: str, seconds: float, output: str) -> str:
+    """The line that says what happened with a stage."""
     note = {"reused": "reusing", "skipped": "skipped, already in", "done": "done ->"}[status]
-    echo(f"{label} {stage.name}: {note} {output}"
-         + (f" ({seconds:.1f} s)" if status == "done" else ""))
+    return f"{name}: {note} {output}" + (f" ({seconds:.1f} s)" if status == "done" else "")
+
+
+def run_stage(ctx: RunContext, stage: Stage, log: StageLog, echo: Echo, label: str) -> None:
+    """Reuse, skip or run one stage, and log what happened."""
+    status, seconds, output = perform_stage(ctx, stage, echo, label)
+    log.record(stage.name, status, seconds, output)
+    echo(f"{label} {stage_note(stage.name, status, seconds, output)}")
+
+
+def stage_list(cfg: RunConfig, only: Collection[str] | None = None) -> list[Stage]:
+    """The stages of ``cfg`` that an invocation runs (all, or those named in ``only``)."""
+    return [s for s in stage_plan(cfg) if only is None or s.name in only]
 
 
 def run_pipeline(cfg: RunConfig, resume: bool = False, progress: bool = True,
@@ -134,13 +153,12 @@ def run_pipeline(cfg: RunConfig, resume: bool = False, progress: bool = True,
     ctx = RunContext(cfg, resume, progress)
     start_run_dir(ctx)
     log = StageLog(ctx)
-    plan = [s for s in stage_plan(cfg) if only is None or s.name in only]
+    plan = stage_list(cfg, only)
     echo(f"run {cfg.run.name!r} ({cfg.source}) -> {ctx.paths.root}")
     with torch_threads(cfg.run.threads):
         for i, stage in enumerate(plan, 1):
             run_stage(ctx, stage, log, echo, f"[{i}/{len(plan)}]")
-            if stage.name == "sae":
-                _after_sae(ctx)
+            after_stage(ctx, stage)
     summary = write_report(ctx, log.invocations[-1]["stages"])
     echo(f"run {cfg.run.name!r}: summary in {ctx.paths.metrics}")
     return summary

@@ -7,21 +7,21 @@ name them with ``path = "../<first>/..."``. Every file is checked before the fir
 stage starts. An optional ``[curves]`` table groups runs for the learning-curve figures
 (``group = ["run", ...]``, see :mod:`clae_sdk.runfile.figures`).
 
-An optional ``jobs`` (default 1) lets that many runs go at once, each in a worker process
-at its own ``run.threads``: the first run's shared stages (collect, SAE, probe) come
-first, then every run's other stages, the runs taken in order as workers come free. A
-run trains the same weights either way; only the wall clock changes.
+An optional ``jobs`` (default 1) lets that many stages go at once on the engine's workers
+(:mod:`clae_sdk.runfile.engine`: Ray tasks, or a local process pool without Ray), each at
+its run's ``run.threads``: the first run's shared stages (collect, SAE, probe) come
+first, then every run's other stages, in order as workers come free. A run trains the
+same weights either way; only the wall clock changes.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 from clae_sdk.errors import ClaeError, RunFileError
 from clae_sdk.runfile.config import RunConfig
 from clae_sdk.runfile.context import RunPaths
+from clae_sdk.runfile.engine import Invocation
 from clae_sdk.runfile.load import load_run_config, read_toml
 from clae_sdk.runfile.pipeline import Echo, run_pipeline
 
@@ -98,21 +98,24 @@ def load_runs(behavior: str, out: Path, quick: bool = False) -> list[RunConfig]:
 
 def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = False,
               progress: bool = True, echo: Echo = print, docs: Path | None = None,
-              jobs: int | None = None) -> list[Path]:
-    """Run every shipped run of ``behavior``, ``jobs`` at once (default: the manifest's),
-    then draw its figures into ``out/figures`` (copied into ``docs`` as
-    ``<behavior>_<name>.png`` if given); the result files of all their methods."""
+              jobs: int | None = None, ray: str | None = None, use_ray: bool = False
+              ) -> list[Path]:
+    """Run every shipped run of ``behavior``, at most ``jobs`` stages at once (default: the
+    manifest's; with ``use_ray``, as many as the cluster at ``ray`` takes), then draw its
+    figures into ``out/figures`` (copied into ``docs`` as ``<behavior>_<name>.png`` if
+    given); the result files of all their methods."""
     from clae_sdk.runfile.figures import copy_figures, reproduce_figures
 
     configs = load_runs(behavior, Path(out), quick)
-    jobs = manifest_jobs(behavior) if jobs is None else jobs
-    if jobs < 1:
+    if jobs is None and not use_ray:
+        jobs = manifest_jobs(behavior)
+    if jobs is not None and jobs < 1:
         raise ClaeError(f"jobs must be >= 1, got {jobs}")
-    if jobs == 1:
+    if jobs == 1 and not use_ray:
         for cfg in configs:
             run_pipeline(cfg, resume=resume, progress=progress, echo=echo)
     else:
-        run_at_once(configs, jobs, resume, progress, echo)
+        run_at_once(configs, jobs, resume, progress, echo, ray, use_ray)
     results = [RunPaths(Path(cfg.run.out)).eval(m) for cfg in configs for m in cfg.eval.methods]
     figures = reproduce_figures(behavior, configs, Path(out), progress=progress,
                                 curves=manifest_curves(behavior))
@@ -123,29 +126,21 @@ def reproduce(behavior: str, out: Path, quick: bool = False, resume: bool = Fals
     return results
 
 
-def run_at_once(configs: list[RunConfig], jobs: int, resume: bool, progress: bool,
-                echo: Echo) -> None:
-    """The first run's shared stages here, then every run in ``jobs`` worker processes,
-    in order (the first one resumed after its shared stages); each worker prints its lines
-    with its run's name and no progress bars."""
+def shared_first(configs: list[RunConfig], resume: bool) -> list[Invocation]:
+    """The first run's shared stages, then every run after them (the first one resumed)."""
     first, *rest = configs
-    run_pipeline(first, resume=resume, progress=progress, echo=echo, only=SHARED_STAGES)
-    echo(f"{len(configs)} runs, {jobs} at a time: {', '.join(c.run.name for c in configs)}")
-    with ProcessPoolExecutor(min(jobs, len(configs)), mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(_run_in_worker, first, True)]
-        futures += [pool.submit(_run_in_worker, cfg, resume) for cfg in rest]
-        for future in futures:
-            try:
-                future.result()
-            except BaseException:  # the runs not started yet are dropped
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+    return [Invocation(first, resume, SHARED_STAGES), Invocation(first, True, after=(0,)),
+            *(Invocation(cfg, resume, after=(0,)) for cfg in rest)]
 
 
-def _run_in_worker(cfg: RunConfig, resume: bool) -> None:
-    name = cfg.run.name
-    try:
-        run_pipeline(cfg, resume=resume, progress=False,
-                     echo=lambda line: print(f"{name}: {line}", flush=True))
-    except ClaeError as exc:  # as a plain ClaeError: the subclasses' arguments do not pickle
-        raise ClaeError(f"run {name!r}: {exc}") from None
+def run_at_once(configs: list[RunConfig], jobs: int | None, resume: bool, progress: bool,
+                echo: Echo, ray: str | None = None, use_ray: bool = False) -> None:
+    """The first run's shared stages, then every run's other stages, on the engine's
+    workers (:mod:`clae_sdk.runfile.engine`: Ray tasks on ``ray`` if ``use_ray`` or Ray is
+    installed, else a local process pool), at most ``jobs`` stages at once."""
+    from clae_sdk.runfile.engine import make_executor, run_invocations
+
+    echo(f"{len(configs)} runs, {jobs or 'as many as the workers take'} stage(s) at a time: "
+         f"{', '.join(c.run.name for c in configs)}")
+    with make_executor(ray, jobs, use_ray) as executor:
+        run_invocations(shared_first(configs, resume), executor, jobs, echo, progress)
