@@ -17,7 +17,6 @@ import typing
 from pathlib import Path
 from typing import Any
 
-import click
 import typer
 
 _kept: list[Path] = []
@@ -45,13 +44,10 @@ def writable_problem(path: Path, directory: bool) -> str | None:
 
 
 def _path_typed(param: Any) -> bool:
-    """A path-typed parameter (typer's annotation ``Path`` / ``Path | None``, or click's
-    ``click.Path``)."""
+    """A path-typed parameter: typer's annotation ``Path`` or ``Path | None``."""
     annotation = getattr(getattr(param, "type_descriptor", None), "validation_annotation",
                          None)
-    if annotation is not None:
-        return annotation is Path or Path in typing.get_args(annotation)
-    return isinstance(getattr(param, "type", None), click.Path)
+    return annotation is Path or Path in typing.get_args(annotation)
 
 
 def _is_output(param: Any) -> bool:

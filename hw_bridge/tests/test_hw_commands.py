@@ -74,9 +74,10 @@ def test_setpoints_and_arming_reach_the_model(swarm, connect) -> None:
     assert model.commands[3] == Arm(True)
     assert wait_until(lambda: drones[0].armed, 1.0)
     # a Crazyflie 2.1 arms itself (auto-arming): armed and able to fly, no longer "can be
-    # armed" (only the one tick of PreFlChecksPassed is)
-    assert cf.supervisor.is_armed and cf.supervisor.can_fly and cf.supervisor.is_auto_armed
-    assert not cf.supervisor.can_be_armed
+    # armed" (only the one tick of PreFlChecksPassed is; a few ticks of re-arming after the
+    # landed timeout cannot fly, so the test asks again rather than once)
+    assert cf.supervisor.is_armed and cf.supervisor.is_auto_armed
+    assert wait_until(lambda: cf.supervisor.can_fly and not cf.supervisor.can_be_armed, 2.0)
 
 
 def test_appchannel_both_ways(swarm, connect) -> None:
