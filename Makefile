@@ -1,5 +1,5 @@
 # make demo: set up .venv and run the demo.  make test: set up .venv and run the tests.
-# make test-ray: the Ray extra and the tests on a local two-node Ray cluster (tests/ray).
+# make test-ray: the Ray extra and the tests on a local two-node Ray cluster (tests/ray_cluster).
 # make firmware-toolchain: Debian's ARM cross compiler and QEMU for the firmware tests.
 # make mutants: the mutation score of the numeric core (mutmut), into docs/benchmarks.md.
 PYTHON ?= python3.11
@@ -27,10 +27,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile
 
-# the Ray engine on a real two-node Ray cluster on this machine (tests/ray; not in `make test`)
+# the Ray engine on a real two-node Ray cluster on this machine (tests/ray_cluster; not in `make test`)
 test-ray: $(STAMP)
 	$(PY) -m pip install -q -e '.[ray]'
-	CLAE_RAY_TESTS=1 $(PY) -m pytest -p no:cacheprovider tests/ray
+	CLAE_RAY_TESTS=1 $(PY) -m pytest -p no:cacheprovider tests/ray_cluster
 
 # mutmut over the numeric core with its fast tests (about 15 min on 2 cores)
 mutants: $(STAMP)

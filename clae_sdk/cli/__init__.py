@@ -76,6 +76,22 @@ def make_app() -> typer.Typer:
 
 INTERRUPTED = 130
 """The exit code of a command stopped by Ctrl-C."""
+RAY_COMMANDS = ("run", "reproduce", "sweep")
+"""The commands whose ``--ray`` alone (no address) starts a local Ray."""
+
+
+def bare_ray(argv: list[str]) -> list[str]:
+    """``argv`` with ``local`` after a ``--ray`` of a :data:`RAY_COMMANDS` command that is
+    the last argument or is followed by an option (typer cannot make an option's value
+    optional)."""
+    if not argv or argv[0] not in RAY_COMMANDS:
+        return list(argv)
+    args: list[str] = []
+    for i, arg in enumerate(argv):
+        args.append(arg)
+        if arg == "--ray" and (i + 1 == len(argv) or argv[i + 1].startswith("-")):
+            args.append("local")
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     refuse_non_finite(command)
     guard_outputs(command)
     try:
-        result = command.main(args=argv, prog_name="clae", standalone_mode=False)
+        result = command.main(args=bare_ray(sys.argv[1:] if argv is None else argv),
+                              prog_name="clae", standalone_mode=False)
     except typer.TyperException as exc:  # usage errors (exit code 2) and other CLI errors
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""

@@ -10,8 +10,8 @@ import typer
 QUICK_HELP = "Scale every budget down (tests, smoke runs; see docs/runs.md)."
 RAY_HELP = ("Run every stage as a Ray task on the Ray cluster at ADDRESS (as ray.init takes "
             "it: host:port, 'auto' for the one 'ray start' made here, 'local' to start a "
-            "local Ray); the run directory must be on storage every node shares. Needs "
-            "pip install 'clae-sdk[ray]'.")
+            "local Ray; --ray alone: 'local'); the run directory must be on storage every "
+            "node shares. Needs pip install 'clae-sdk[ray]'.")
 JOBS_HELP = "At most N stages at once (default: as many as the workers take)."
 
 

@@ -3,14 +3,18 @@
 A stage asks for ``run.threads`` CPUs (at least one) and, for ``run.device = "cuda"`` (or
 ``"auto"`` on a cluster with GPUs), one GPU. A task whose worker dies is run again by Ray
 (``MAX_RETRIES``): the stage's outputs are written atomically, so the retry starts from
-what the dead attempt left trusted, i.e. nothing of its own stage. Ray is imported only
-here, and only when used.
+what the dead attempt left trusted, i.e. nothing of its own stage. An evaluation of more
+than one simulator batch is split into blocks (:mod:`~clae_sdk.runfile.shard`), one per
+worker the cluster has room for (its CPUs over ``run.threads``), each a Ray task with the
+stage's resources, spread over the nodes; a stage on a GPU is not split (its task keeps its
+GPU while it waits). Ray is imported only here, and only when used.
 """
 
 from __future__ import annotations
 
 import importlib.util
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 from clae_sdk.errors import ClaeError
@@ -22,8 +26,10 @@ RAY_EXTRA = "pip install 'clae-sdk[ray]'"
 
 
 def ray_installed() -> bool:
-    """Whether ``import ray`` would work."""
-    return importlib.util.find_spec("ray") is not None
+    """Whether Ray is installed (a directory named ``ray`` on the path, a namespace package,
+    is not Ray)."""
+    spec = importlib.util.find_spec("ray")
+    return spec is not None and spec.origin not in (None, "namespace")
 
 
 def import_ray() -> Any:
@@ -54,6 +60,20 @@ def stage_resources(job: StageJob, cluster_gpus: float) -> dict[str, float]:
     return {"num_cpus": float(max(1, job.cfg.run.threads)), "num_gpus": gpus}
 
 
+def eval_blocks(resources: dict[str, float], cluster_cpus: float) -> int:
+    """How many blocks a stage asking for ``resources`` splits an evaluation into: one per
+    worker of its size the cluster's CPUs hold, one on a GPU."""
+    if resources["num_gpus"] > 0:
+        return 1
+    return max(1, int(cluster_cpus // resources["num_cpus"]))
+
+
+def execute_on_ray(job: StageJob, blocks: int, resources: dict[str, float]) -> StageOutcome:
+    """:func:`~clae_sdk.runfile.worker.execute_stage` in a Ray task, an evaluation split
+    into at most ``blocks`` block tasks asking for ``resources``."""
+    return execute_stage(job, blocks, partial(ray_map, **resources) if blocks > 1 else None)
+
+
 class RayExecutor:
     """Stages as Ray tasks on the cluster at ``address`` (an
     :class:`~clae_sdk.runfile.engine.Executor`)."""
@@ -62,10 +82,13 @@ class RayExecutor:
         self.address = address
         self.owned = False
         self.gpus = 0.0
+        self.cpus = 1.0
 
     def __enter__(self) -> RayExecutor:
         self.owned = connect(self.address)
-        self.gpus = float(import_ray().cluster_resources().get("GPU", 0.0))
+        resources = import_ray().cluster_resources()
+        self.gpus = float(resources.get("GPU", 0.0))
+        self.cpus = float(resources.get("CPU", 1.0))
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -74,10 +97,11 @@ class RayExecutor:
 
     def submit(self, job: StageJob) -> Any:
         ray = import_ray()
-        task = ray.remote(execute_stage).options(
+        resources = stage_resources(job, self.gpus)
+        task = ray.remote(execute_on_ray).options(
             name=f"{job.run}:{job.stage}", max_retries=MAX_RETRIES, retry_exceptions=False,
-            **stage_resources(job, self.gpus))
-        return task.remote(job)
+            **resources)
+        return task.remote(job, eval_blocks(resources, self.cpus), resources)
 
     def wait(self, handles: Sequence[Any]) -> list[Any]:
         done, _ = import_ray().wait(list(handles), num_returns=1)
@@ -92,12 +116,13 @@ class RayExecutor:
             ray.cancel(handle, force=True)
 
 
-def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: float = 1.0
-            ) -> list[Any]:
-    """``[fn(*args) for args in calls]``, each call a Ray task (retried if its worker
-    dies), the results in order."""
+def ray_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], num_cpus: float = 1.0,
+            num_gpus: float = 0.0) -> list[Any]:
+    """``[fn(*args) for args in calls]``, each call a Ray task (spread over the nodes,
+    retried if its worker dies), the results in order."""
     ray = import_ray()
-    task = ray.remote(fn).options(num_cpus=num_cpus, max_retries=MAX_RETRIES)
+    task = ray.remote(fn).options(num_cpus=num_cpus, num_gpus=num_gpus,
+                                  max_retries=MAX_RETRIES, scheduling_strategy="SPREAD")
     refs = [task.remote(*args) for args in calls]
     try:
         return ray.get(refs)

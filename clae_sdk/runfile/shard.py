@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import torch
@@ -26,6 +26,9 @@ from clae_sdk.behavior import Behavior
 from clae_sdk.eval import DEFAULT_BATCH, DEFAULT_SEED, episode_batches
 from clae_sdk.steering.method_specs import MethodSpec
 from clae_sdk.steering.streaming import DEFAULT_BLOCK_STEPS
+
+SWEPT = {"fixed-scalar": "alpha", "linear-probe": "eta"}
+"""The constant each method sweeps when the run does not give it."""
 
 Mapper = Callable[[Callable[..., Any], Sequence[tuple[Any, ...]]], list[Any]]
 """``mapper(fn, calls)``: ``[fn(*args) for args in calls]``, run wherever it likes."""
@@ -140,6 +143,29 @@ def evaluate_sharded(spec: MethodSpec, behavior: Behavior, settings: EvalSetting
                             bool(getattr(behavior, "metrics_streamable", True)))
     calls = [(spec, behavior.name, dict(task_weights or {}), settings, r) for r in ranges]
     return combine_blocks(mapper(evaluate_block, calls))
+
+
+def evaluate_spec_sharded(spec: MethodSpec, behavior: Behavior, settings: EvalSettings,
+                          sweep_episodes: int, blocks: int, mapper: Mapper,
+                          task_weights: dict[str, float] | None = None) -> dict[str, Any]:
+    """:func:`~clae_sdk.steering.method_specs.evaluate_spec`'s result object of ``spec``
+    (its ``progress`` off), the evaluation split by :func:`evaluate_sharded`: the method is
+    built here (a missing ``alpha`` / ``eta`` swept, a linear probe fitted and saved), the
+    blocks build it with that constant (and the saved probe)."""
+    from clae_sdk.steering.method_specs import SweepSettings, build_method
+    from clae_sdk.steering.sweep import SWEEP_SEED_OFFSET
+    from clae_sdk.steering.table import method_result
+
+    scenario = settings.scenario or behavior.scenario
+    sweep = SweepSettings(episodes=sweep_episodes, seed=settings.seed + SWEEP_SEED_OFFSET,
+                          batch=settings.batch, scenario=scenario,
+                          num_drones=settings.num_drones,
+                          episode_seconds=settings.episode_seconds, progress=False)
+    _, record = build_method(spec, behavior, settings.device, sweep)
+    if spec.method in SWEPT:
+        spec = replace(spec, activations=None, **{SWEPT[spec.method]: record[SWEPT[spec.method]]})
+    metrics = evaluate_sharded(spec, behavior, settings, blocks, mapper, task_weights)
+    return method_result(spec.method, behavior.name, scenario, settings.seed, metrics, record)
 
 
 def local_map(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]) -> list[Any]:

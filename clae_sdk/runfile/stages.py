@@ -8,7 +8,8 @@
 :func:`~clae_sdk.steering.policy_training.build_policy_training` instead; with
 ``steer.candidates`` > 1 once per seed and the best kept,
 :mod:`~clae_sdk.steering.candidates`) and
-one ``eval:<method>`` per method (:func:`~clae_sdk.steering.method_specs.evaluate_spec`).
+one ``eval:<method>`` per method (:func:`~clae_sdk.steering.method_specs.evaluate_spec`;
+on Ray split into blocks of batches, :func:`sharded`).
 A stage is done when its ``marker`` exists (written last, atomically); a section with a
 ``path`` reuses that artifact instead, which must hold the same marker.
 """
@@ -19,11 +20,15 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from clae_sdk.runfile.checks import trained_methods
 from clae_sdk.runfile.config import RunConfig, pick
 from clae_sdk.runfile.context import RunContext
+
+if TYPE_CHECKING:
+    from clae_sdk.runfile.shard import Mapper
+    from clae_sdk.steering.method_specs import MethodSpec
 
 
 @dataclass(frozen=True)
@@ -179,40 +184,63 @@ def _steer_marker(cfg: RunConfig) -> str:
     return f"{_steer_artifact(cfg)}/{CONFIG_FILE}"
 
 
-def evaluate(method: str) -> Callable[[RunContext], None]:
-    """The stage evaluating ``method`` into ``eval/<method>.json``."""
+def eval_spec(ctx: RunContext, method: str) -> MethodSpec:
+    """The spec of ``method`` as the run's ``eval:<method>`` stage evaluates it."""
+    from clae_sdk.linear_probe import ProbeTarget
+    from clae_sdk.steering.method_specs import TRAINED_METHODS, MethodSpec, spec_from_run
+
+    cfg, settings = ctx.cfg, ctx.cfg.eval
+    spec = MethodSpec(method=method, policy=cfg.policy.name, alpha=settings.alpha,
+                      eta=settings.eta, linear_probe=ctx.paths.linear_probe,
+                      activations=ctx.activations, ridge=settings.ridge,
+                      probe_target=ProbeTarget.parse(settings.probe_target))
+    if method in TRAINED_METHODS:
+        return spec_from_run(spec, ctx.steer_dir, ctx.behavior.name)
+    if method == "sae":
+        return replace(spec, sae=ctx.sae_dir)
+    if method == "fixed-scalar":
+        latents, option = ctx.latents()
+        return replace(spec, sae=ctx.sae_dir, latents=latents, latents_option=option)
+    return spec
+
+
+def evaluate(method: str, blocks: int = 1, mapper: Mapper | None = None
+             ) -> Callable[[RunContext], None]:
+    """The stage evaluating ``method`` into ``eval/<method>.json``; with a ``mapper`` and
+    ``blocks`` > 1, an evaluation of more than one simulator batch is split into at most
+    ``blocks`` blocks run through ``mapper`` (:mod:`clae_sdk.runfile.shard`: the same
+    JSON)."""
 
     def run(ctx: RunContext) -> None:
         from clae_sdk.atomic import atomic_write_text
-        from clae_sdk.linear_probe import ProbeTarget
-        from clae_sdk.steering.method_specs import (
-            TRAINED_METHODS,
-            MethodSpec,
-            evaluate_spec,
-            spec_from_run,
-        )
+        from clae_sdk.steering.method_specs import evaluate_spec
 
-        cfg, settings = ctx.cfg, ctx.cfg.eval
-        spec = MethodSpec(method=method, policy=cfg.policy.name, alpha=settings.alpha,
-                          eta=settings.eta, linear_probe=ctx.paths.linear_probe,
-                          activations=ctx.activations, ridge=settings.ridge,
-                          probe_target=ProbeTarget.parse(settings.probe_target))
-        if method in TRAINED_METHODS:
-            spec = spec_from_run(spec, ctx.steer_dir, ctx.behavior.name)
-        elif method == "sae":
-            spec = replace(spec, sae=ctx.sae_dir)
-        elif method == "fixed-scalar":
-            latents, option = ctx.latents()
-            spec = replace(spec, sae=ctx.sae_dir, latents=latents, latents_option=option)
-        result = evaluate_spec(spec, ctx.behavior, settings.episodes, settings.seed,
-                               settings.batch, settings.scenario, ctx.device,
-                               settings.episode_seconds, settings.num_drones,
-                               settings.sweep_episodes, progress=ctx.progress)
+        settings = ctx.cfg.eval
+        spec = eval_spec(ctx, method)
+        if mapper is not None and blocks > 1 and settings.episodes > settings.batch:
+            from clae_sdk.runfile.shard import EvalSettings, evaluate_spec_sharded
+
+            shard = pick(EvalSettings, settings, device=ctx.device, threads=ctx.cfg.run.threads)
+            result = evaluate_spec_sharded(spec, ctx.behavior, shard, settings.sweep_episodes,
+                                           blocks, mapper, dict(ctx.cfg.steer.task_weights))
+        else:
+            result = evaluate_spec(spec, ctx.behavior, settings.episodes, settings.seed,
+                                   settings.batch, settings.scenario, ctx.device,
+                                   settings.episode_seconds, settings.num_drones,
+                                   settings.sweep_episodes, progress=ctx.progress)
         if settings.label:
             result["label"] = settings.label
         atomic_write_text(ctx.paths.eval(method), json.dumps(result, indent=2) + "\n")
 
     return run
+
+
+def sharded(stage: Stage, blocks: int, mapper: Mapper) -> Stage:
+    """``stage`` with its evaluation split into at most ``blocks`` blocks run through
+    ``mapper`` (:func:`evaluate`); a stage that is not an evaluation as it is."""
+    if not stage.name.startswith("eval:"):
+        return stage
+    return replace(stage, run=evaluate(stage.name.removeprefix("eval:"), blocks, mapper))
 
 
 def stage_plan(cfg: RunConfig) -> list[Stage]:

@@ -15,10 +15,11 @@ import os
 import socket
 import sys
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from clae_sdk.runfile.config import RunConfig
 
@@ -94,36 +95,66 @@ class _Tee:
             stream.flush()
 
 
-def execute_stage(job: StageJob) -> StageOutcome:
+def where() -> dict[str, Any]:
+    """This worker's host name, Ray node id ('' outside Ray) and process id."""
+    return {"host": socket.gethostname(), "node": node_id(), "pid": os.getpid()}
+
+
+def located(fn: Callable[..., Any], *args: Any) -> tuple[dict[str, Any], Any]:
+    """``fn(*args)`` and :func:`where` it ran."""
+    return where(), fn(*args)
+
+
+def logged(mapper: Callable[..., list[Any]]) -> Callable[..., list[Any]]:
+    """``mapper`` (``mapper(fn, calls)``, e.g. the blocks of an evaluation) printing where
+    each call ran (into the stage's log)."""
+
+    def run(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]) -> list[Any]:
+        results = mapper(located, [(fn, *args) for args in calls])
+        for i, (at, _) in enumerate(results):
+            print(f"block {i + 1}/{len(results)}: host {at['host']}, node {at['node'] or '-'}"
+                  f", pid {at['pid']}")
+        return [result for _, result in results]
+
+    return run
+
+
+def execute_stage(job: StageJob, blocks: int = 1,
+                  mapper: Callable[..., list[Any]] | None = None) -> StageOutcome:
     """Run ``job``'s stage (reuse or skip it as ``clae run`` would), its lines into its log
-    and prefixed with the run's name onto stdout; an error becomes a ``failed`` outcome."""
+    and prefixed with the run's name onto stdout; an error becomes a ``failed`` outcome.
+    With a ``mapper`` (``mapper(fn, calls)``), an evaluation is split into at most
+    ``blocks`` blocks run through it (:func:`~clae_sdk.runfile.stages.sharded`)."""
     from clae_sdk.device import torch_threads
     from clae_sdk.runfile.context import RunContext
     from clae_sdk.runfile.pipeline import after_stage, perform_stage, stage_list
+    from clae_sdk.runfile.stages import sharded
 
     if job.cwd and os.path.isdir(job.cwd):
         os.chdir(job.cwd)  # relative policy directories as the driver names them
     ctx = RunContext(job.cfg, job.resume, progress=False)
-    where = {"host": socket.gethostname(), "node": node_id(), "pid": os.getpid()}
+    here = where()
     log_path = stage_log(ctx.paths.root, job.stage)
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with open(log_path, "a") as log:
         log.write(f"--- {datetime.now(UTC).isoformat()} {job.run} {job.stage}: host "
-                  f"{where['host']}, node {where['node'] or '-'}, pid {where['pid']}\n")
+                  f"{here['host']}, node {here['node'] or '-'}, pid {here['pid']}\n")
         log.flush()
         out = _Tee(log, _Prefixed(sys.stdout, f"{job.run}: "))
         try:
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out), \
                     torch_threads(job.cfg.run.threads):
                 stage = next(s for s in stage_list(job.cfg) if s.name == job.stage)
+                if mapper is not None:
+                    stage = sharded(stage, blocks, logged(mapper))
                 status, seconds, output = perform_stage(ctx, stage, print, job.label)
                 after_stage(ctx, stage)
         except Exception as exc:  # noqa: BLE001 - reported with the run, stage and worker
             log.write(traceback.format_exc())
             return StageOutcome(job.run, job.stage, "failed", log=str(log_path),
-                                error=_message(exc), **where)
+                                error=_message(exc), **here)
     return StageOutcome(job.run, job.stage, status, seconds, output, log=str(log_path),
-                        **where)
+                        **here)
 
 
 class _Prefixed:

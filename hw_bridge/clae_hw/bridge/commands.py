@@ -61,18 +61,6 @@ def takeoff(cf: Any, height: float, duration: float) -> None:
     cf.high_level_commander.takeoff(height, duration)
 
 
-def still_flying(cf: Any) -> bool:
-    """Whether the drone's supervisor counts it as flying (its state bitfield, CRTP
-    protocol 12 on); a drone that cannot say (older firmware, no reply) counts as flying,
-    so a caller waits its full time."""
-    if cf.platform.get_protocol_version() < SUPERVISOR_PROTOCOL:
-        return True
-    try:
-        return bool(cf.supervisor.is_flying)
-    except Exception:  # no reply in time: ask again
-        return True
-
-
 def land(cf: Any, duration: float, height: float = 0.0) -> None:
     """High-level landing to ``height`` m in ``duration`` s (planned by the firmware from
     where the drone is)."""

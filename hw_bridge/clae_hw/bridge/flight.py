@@ -68,8 +68,8 @@ LAG_RATIO = 0.8      # drone clocks below this fraction of wall time: the bridge
 LAG_OK = 0.9         # at or above it again: that episode of lag is over
 LAG_WINDOW = 3.0     # s of wall time the clocks' rate is measured over
 PREFLIGHT_BACKSTOP = 0.25  # the preflight's wait ends in wall time at this drone-clock rate
-SETTLE_SECONDS = 3.0  # drone s a landed drone's supervisor may take to stop calling it flying
-SETTLE_POLL = 0.1     # s between asking the landed drones' supervisors
+SETTLE_SECONDS = 2.5  # drone s after the motors stop until the supervisor says "landed"
+SETTLE_POLL = 0.05    # s between looks at the drones' clock while settling
 
 
 @dataclass
@@ -474,16 +474,16 @@ class Flight:
                                                    "(no data from it): check it")
 
     def _settle(self, drones: list[Drone]) -> None:
-        """Keep the links open until the supervisor of every landed drone says it is not
-        flying (at most ``SETTLE_SECONDS`` of drone time). The firmware counts a drone as
-        flying for 2 s after its motors stop, and locks a flying drone whose setpoint is 2 s
-        old until a reboot; cflib's ``close_link`` leaves such a setpoint behind."""
+        """Keep the links open ``SETTLE_SECONDS`` of drone time after the motors of the
+        landed ``drones`` stopped. The firmware's supervisor counts a drone as flying for 2 s
+        after its motors stop, and locks a flying drone whose setpoint is 2 s old until a
+        reboot; cflib's ``close_link`` leaves such a setpoint behind. (Asking the supervisor
+        is no shortcut: cflib reads an unanswered query as "not flying".)"""
+        if not drones:
+            return
         deadline = DroneDeadline(self.clock, SETTLE_SECONDS)
-        waiting = list(drones)
-        while waiting and not deadline.passed():
-            waiting = [d for d in waiting if commands.still_flying(d.cf)]
-            if waiting:
-                time.sleep(SETTLE_POLL)
+        while not deadline.passed():
+            time.sleep(SETTLE_POLL)
 
     def _emergency_stop(self) -> None:
         self.report.outcome = "emergency stop"

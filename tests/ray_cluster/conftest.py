@@ -1,9 +1,9 @@
-"""A real two-node Ray cluster on this machine for the tests in tests/ray.
+"""A real two-node Ray cluster on this machine for the tests in tests/ray_cluster.
 
 These tests run only when asked for, so that the default ``make test`` needs no cluster
 and does not get slower even where Ray is installed: with ``CLAE_RAY_TESTS=1`` (what
-``make test-ray`` sets) or when tests/ray (or a file in it) is named on the command line
-(``pytest tests/ray``). Without Ray they skip (``pytest.importorskip``).
+``make test-ray`` sets) or when tests/ray_cluster (or a file in it) is named on the command line
+(``pytest tests/ray_cluster``). Without Ray they skip (``pytest.importorskip``).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def _asked(config: pytest.Config) -> bool:
 
 
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
-    """Leave tests/ray out unless asked for (module doc)."""
+    """Leave tests/ray_cluster out unless asked for (module doc)."""
     if collection_path.name.startswith("test_") and not _asked(config):
         return True
     return None

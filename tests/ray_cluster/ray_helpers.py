@@ -1,4 +1,4 @@
-"""What the tests in tests/ray read from run directories."""
+"""What the tests in tests/ray_cluster read from run directories."""
 
 from __future__ import annotations
 
