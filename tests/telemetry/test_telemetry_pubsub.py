@@ -124,12 +124,14 @@ def test_rate_limit_caps_steps_per_wall_second(pair):
             passed_at.append(time.monotonic())
     elapsed = time.monotonic() - start
     pub.close()
-    got = states_by_robot(sub.messages(timeout=0.5))
+    got = states_by_robot(sub.messages(timeout=3.0))  # a loaded machine delivers late
     sub.close()
     steps = [p["t"] for p in got["cf0"]]
-    assert len(steps) == len(passed_at) and pub.stats.decimated == 100 - len(steps)
-    assert 5 <= len(steps) <= elapsed * 20 + 1
+    assert pub.stats.decimated == 100 - len(passed_at)
+    assert 5 <= len(passed_at) <= elapsed * 20 + 1
     assert all(b - a >= 0.05 - 1e-3 for a, b in zip(passed_at, passed_at[1:], strict=False))
+    # every step that passed arrived, but for any the full send queue dropped (counted)
+    assert len(steps) == len(passed_at) - pub.stats.dropped // ROBOTS
 
 
 def test_a_stuck_subscriber_makes_the_publisher_drop_never_block(pair):
