@@ -153,14 +153,11 @@ def evaluate_spec_sharded(spec: MethodSpec, behavior: Behavior, settings: EvalSe
     built here (a missing ``alpha`` / ``eta`` swept, a linear probe fitted and saved), the
     blocks build it with that constant (and the saved probe)."""
     from clae_sdk.steering.method_specs import SweepSettings, build_method
-    from clae_sdk.steering.sweep import SWEEP_SEED_OFFSET
     from clae_sdk.steering.table import method_result
 
     scenario = settings.scenario or behavior.scenario
-    sweep = SweepSettings(episodes=sweep_episodes, seed=settings.seed + SWEEP_SEED_OFFSET,
-                          batch=settings.batch, scenario=scenario,
-                          num_drones=settings.num_drones,
-                          episode_seconds=settings.episode_seconds, progress=False)
+    sweep = SweepSettings.beside(settings.seed, sweep_episodes, settings.batch, scenario,
+                                 settings.num_drones, settings.episode_seconds, False)
     _, record = build_method(spec, behavior, settings.device, sweep)
     if spec.method in SWEPT:
         spec = replace(spec, activations=None, **{SWEPT[spec.method]: record[SWEPT[spec.method]]})

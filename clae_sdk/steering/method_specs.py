@@ -73,6 +73,15 @@ class SweepSettings:
     episode_seconds: float = 15.0
     progress: bool = True
 
+    @classmethod
+    def beside(cls, seed: int, episodes: int, batch: int, scenario: str, num_drones: int,
+               episode_seconds: float, progress: bool) -> SweepSettings:
+        """The sweep of an evaluation on the worlds of ``seed``: ``episodes`` episodes of
+        the worlds of ``seed + SWEEP_SEED_OFFSET``, otherwise the evaluation's settings."""
+        return cls(episodes=episodes, seed=seed + SWEEP_SEED_OFFSET, batch=batch,
+                   scenario=scenario, num_drones=num_drones, episode_seconds=episode_seconds,
+                   progress=progress)
+
 
 def spec_from_run(spec: MethodSpec, run: Path, behavior: str) -> MethodSpec:
     """``spec`` with what a training run made: for ``clae`` / ``multiplicative`` (a steer-train
@@ -168,9 +177,8 @@ def evaluate_spec(spec: MethodSpec, behavior: Behavior, episodes: int, seed: int
     from clae_sdk.steering.table import method_result
 
     scenario = scenario or behavior.scenario
-    sweep = SweepSettings(episodes=sweep_episodes, seed=seed + SWEEP_SEED_OFFSET, batch=batch,
-                          scenario=scenario, num_drones=num_drones,
-                          episode_seconds=episode_seconds, progress=progress)
+    sweep = SweepSettings.beside(seed, sweep_episodes, batch, scenario, num_drones,
+                                 episode_seconds, progress)
     method, record = build_method(spec, behavior, device, sweep)
     metrics = evaluate_method(method, behavior, episodes, seed=seed, batch=batch,
                               scenario=scenario, device=device, progress=progress,

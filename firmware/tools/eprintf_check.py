@@ -38,6 +38,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from clae_hw.csource import blank_comments, call_args
+
 FIRMWARE = Path(__file__).resolve().parent.parent
 DEFAULT_PATHS = (FIRMWARE / "app" / "src", FIRMWARE / "core")
 
@@ -189,60 +191,6 @@ _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "0": "\0", "\\": "\\", '"': '"', "'
             "a": "\a", "b": "\b", "f": "\f", "v": "\v", "?": "?"}
 
 
-def _blank_comments(source: str) -> str:
-    """The source with comments replaced by spaces (newlines kept), literals untouched."""
-    out, i, n = [], 0, len(source)
-    while i < n:
-        c = source[i]
-        if c in "\"'":
-            j = i + 1
-            while j < n and source[j] != c:
-                j += 2 if source[j] == "\\" else 1
-            out.append(source[i:j + 1])
-            i = j + 1
-        elif source.startswith("//", i):
-            j = source.find("\n", i)
-            j = n if j < 0 else j
-            out.append(" " * (j - i))
-            i = j
-        elif source.startswith("/*", i):
-            j = source.find("*/", i + 2)
-            j = n if j < 0 else j + 2
-            out.append(re.sub(r"[^\n]", " ", source[i:j]))
-            i = j
-        else:
-            out.append(c)
-            i += 1
-    return "".join(out)
-
-
-def _split_arguments(source: str, open_paren: int) -> tuple[list[str], int] | None:
-    """The top-level arguments of the call whose '(' is at ``open_paren``, and the index
-    after its ')'; None if the parentheses do not close."""
-    depth, i, n = 0, open_paren, len(source)
-    args, start = [], open_paren + 1
-    while i < n:
-        c = source[i]
-        if c in "\"'":
-            j = i + 1
-            while j < n and source[j] != c:
-                j += 2 if source[j] == "\\" else 1
-            i = j + 1
-            continue
-        if c in "([{":
-            depth += 1
-        elif c in ")]}":
-            depth -= 1
-            if depth == 0:
-                args.append(source[start:i].strip())
-                return ([] if args == [""] else args), i + 1
-        elif c == "," and depth == 1:
-            args.append(source[start:i].strip())
-            start = i + 1
-        i += 1
-    return None
-
-
 def _decode_literal(body: str) -> str:
     out, i = [], 0
     while i < len(body):
@@ -308,7 +256,7 @@ class Call:
 
 def find_calls(source: str, file: str = "") -> list[Call]:
     """Every printing call of a C source (outside comments and preprocessor lines)."""
-    text = _blank_comments(source)
+    text = blank_comments(source)
     macros: dict[str, str] = {}
     for match in _DEFINE.finditer(text):
         value = literal_value(match.group(2), macros)
@@ -321,7 +269,7 @@ def find_calls(source: str, file: str = "") -> list[Call]:
             continue  # a macro definition, not a call
         if _inside_literal(text, line_start, match.start()):
             continue
-        split = _split_arguments(text, match.end() - 1)
+        split = call_args(text, match.end() - 1)
         if split is None:
             continue
         args, _ = split

@@ -17,6 +17,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from clae_hw.csource import blank_comments, call_args
 from clae_hw.stock_toc import STANDARD_LOGS, STANDARD_PARAMS
 from clae_hw.toc import (
     LOG_FLAG_NAMES,
@@ -67,33 +68,6 @@ class AppDeclarations:
         return _number(name, self.constants)
 
 
-def strip_comments(text: str) -> str:
-    """C source without ``/* */`` and ``//`` comments (string literals kept)."""
-    pattern = re.compile(r'"(?:\\.|[^"\\])*"|/\*.*?\*/|//[^\n]*', re.S)
-    return pattern.sub(lambda m: m.group(0) if m.group(0).startswith('"') else " ", text)
-
-
-def _call_args(text: str, start: int) -> tuple[list[str], int]:
-    """The top-level comma-separated arguments of a call whose ``(`` is at ``start - 1``."""
-    depth, args, current, i = 1, [], [], start
-    while i < len(text) and depth:
-        ch = text[i]
-        if ch in "([{":
-            depth += 1
-        elif ch in ")]}":
-            depth -= 1
-        if depth == 0:
-            break
-        if ch == "," and depth == 1:
-            args.append("".join(current).strip())
-            current = []
-        else:
-            current.append(ch)
-        i += 1
-    args.append("".join(current).strip())
-    return args, i + 1
-
-
 def _collect_constants(text: str, found: dict[str, str]) -> None:
     """Add the ``#define`` and enum constants of one (comment-free) C text."""
     for name, value in _DEFINE.findall(text):
@@ -119,7 +93,7 @@ def _constants(source: Path, text: str) -> dict[str, str]:
     for folder in folders:
         if folder.is_dir():
             for header_file in sorted(folder.glob("*.h")):
-                _collect_constants(strip_comments(header_file.read_text(errors="replace")),
+                _collect_constants(blank_comments(header_file.read_text(errors="replace")),
                                    found)
     return found
 
@@ -168,7 +142,8 @@ def _braced(text: str, start: int) -> tuple[str, int]:
 
 def _parse_braced(body: str) -> object:
     """An initializer list: a dict for designated fields, else a list of items."""
-    items, _ = _call_args(body + ")", 0)
+    split = call_args(f"({body})", 0)
+    items = split[0] if split is not None else []
     designated: dict[str, object] = {}
     positional: list[object] = []
     for item in items:
@@ -230,7 +205,7 @@ def parse_app_source(path: Path | str | None = None) -> AppDeclarations:
     if not source.is_file():
         raise FileNotFoundError(
             f"firmware app params source {source} not found (set ${SOURCE_ENV} to its path)")
-    text = strip_comments(source.read_text(errors="replace"))
+    text = blank_comments(source.read_text(errors="replace"))
     constants = _constants(source, text)
     inits = _initializers(text)
     out = AppDeclarations()
@@ -238,8 +213,12 @@ def parse_app_source(path: Path | str | None = None) -> AppDeclarations:
     pos = 0
     while (match := _MACRO.search(text, pos)) is not None:
         macro = match.group(1)
-        args, pos = _call_args(text, match.end())
         line = text.count("\n", 0, match.start()) + 1
+        split = call_args(text, match.end() - 1)
+        if split is None:
+            out.warnings.append(f"{source.name}:{line}: {macro}( never closes: the rest skipped")
+            break
+        args, pos = split
         family = macro.split("_", 1)[0]
         if macro.endswith("GROUP_START"):
             group[family] = args[0] if args and args[0].isidentifier() else None

@@ -98,12 +98,6 @@ def _spec(uris: list[str] | None, swarm: Path | None, bundle: Path | None,
     return spec
 
 
-def _uris(uris: list[str] | None, swarm: Path | None) -> list[str]:
-    from clae_hw.estop import targets
-
-    return targets(uris, swarm)
-
-
 # ---------------------------------------------------------------------------- sim
 FORMATION_BUNDLE = Path(__file__).resolve().parents[2] / "clae_sdk" / "artifacts" / \
     "formation" / "clae"
@@ -417,5 +411,6 @@ def flash_cmd(
 ) -> None:
     """Flash IMAGE to each drone (radio URIs) with cflib's bootloader (warm boot)."""
     from clae_hw.bridge.flash import flash
+    from clae_hw.estop import targets
 
-    flash(image, _uris(uris, swarm), check_vectors=check, log=typer.echo)
+    flash(image, targets(uris, swarm), check_vectors=check, log=typer.echo)

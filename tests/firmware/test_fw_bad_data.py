@@ -9,22 +9,14 @@ import torch
 from fw_bundles import VELOCITY_STEER
 from fw_reference import TOL, max_err
 from fw_rollout import CSwarm, new_sim
+from fw_states import HOVER, sim_sdf, step
 
 from clae_sdk.export.limits import LIMITS
-from clae_sdk.sim.sdf import EMPTY_DISTANCE, grid_offsets, sdf_grid
+from clae_sdk.sim.sdf import EMPTY_DISTANCE
 
 STATE_INVALID, FEW, DROPPED, COUNT, INVALID, FALLBACK, BASE_NONFINITE, STEER_OFF = (
     0x1, 0x2, 0x4, 0x8, 0x10, 0x20, 0x40, 0x80)
 MAX_OBSTACLES = LIMITS["CLAE_MAX_OBSTACLES"]
-EYE = np.eye(3, dtype=np.float32).reshape(9)
-HOVER = {"pos": [0.0, 0.0, 1.0], "vel": [0.1, 0.0, 0.0], "rot": EYE, "omega": [0.0, 0.0, 0.0],
-         "goal": [1.0, 1.0, 1.5], "v_ref": [0.3, 0.0, 0.0]}
-
-
-def step(core, robot: int = 0, now_ms: int = 0, steer: bool = True, **changes):
-    state = {**HOVER, **changes}
-    return core.robot_step(robot, state["pos"], state["vel"], state["rot"], state["omega"],
-                           state["goal"], state["v_ref"], now_ms, steer)
 
 
 @pytest.mark.parametrize("field,index,value", [("pos", 0, np.nan), ("vel", 2, np.inf),
@@ -104,20 +96,12 @@ def test_non_finite_neighbour_states_are_rejected(base):
     assert out["neighbors"] == 0 and (out["obs"][19:31] == 0).all()
 
 
-def _sim_sdf(pos, obstacles: np.ndarray, radius: float) -> np.ndarray:
-    o = torch.as_tensor(obstacles, dtype=torch.float32).reshape(-1, 2)
-    p = torch.as_tensor(pos, dtype=torch.float32)
-    dx = (p[0] - o[:, 0]).view(1, -1, 1)
-    dy = (p[1] - o[:, 1]).view(1, -1, 1)
-    return sdf_grid(dx, dy, grid_offsets(0.1), radius)[:, 0, 0].numpy()
-
-
 def test_no_obstacles_reads_the_empty_distance(base):
     assert base.set_obstacles(np.zeros((0, 2)), 0, 0.3) == 0
     out = step(base, steer=False)
     assert not out["flags"] & (COUNT | INVALID)
     assert (out["obs"][31:] == EMPTY_DISTANCE).all()
-    assert (_sim_sdf(HOVER["pos"], np.zeros((0, 2)), 0.3) == EMPTY_DISTANCE).all()
+    assert (sim_sdf(HOVER["pos"], np.zeros((0, 2)), 0.3) == EMPTY_DISTANCE).all()
 
 
 def test_negative_obstacle_count_stores_none(base):
@@ -131,7 +115,7 @@ def test_too_many_obstacles_keeps_the_first_32(base):
     obstacles[35] = [0.05, 0.0]  # nearest of all, but beyond the limit
     assert base.set_obstacles(obstacles, 40, 0.2) == COUNT
     out = step(base, steer=False)
-    expected = _sim_sdf(HOVER["pos"], obstacles[:MAX_OBSTACLES], 0.2)
+    expected = sim_sdf(HOVER["pos"], obstacles[:MAX_OBSTACLES], 0.2)
     assert max_err(out["obs"][31:], expected) < TOL
 
 
@@ -142,7 +126,7 @@ def test_a_corrupted_obstacle_count_is_clamped_at_every_step(base, count):
     out = step(base, steer=False)
     assert out["flags"] & COUNT
     expected = (np.full(9, EMPTY_DISTANCE) if count < 0
-                else _sim_sdf(HOVER["pos"], obstacles, 0.3))
+                else sim_sdf(HOVER["pos"], obstacles, 0.3))
     assert max_err(out["obs"][31:], expected) < TOL
 
 
@@ -151,7 +135,7 @@ def test_non_finite_obstacles_are_skipped(base):
     base.set_obstacles(obstacles, 3, 0.3)
     out = step(base, steer=False)
     assert out["flags"] & INVALID and np.isfinite(out["actions"]).all()
-    assert max_err(out["obs"][31:], _sim_sdf(HOVER["pos"], obstacles[1:2], 0.3)) < TOL
+    assert max_err(out["obs"][31:], sim_sdf(HOVER["pos"], obstacles[1:2], 0.3)) < TOL
 
 
 def test_non_finite_radius_ignores_every_obstacle(base):

@@ -19,12 +19,13 @@ import pytest
 import torch
 from fw_bench import host_results, recorded_robots, write_inputs
 from fw_reference import TOL, max_err
+from fw_states import EYE, HOVER, sim_sdf, step
 from fw_target import ARM_GCC, QEMU, build_bench, have, parse_outputs, run_qemu
 
 from clae_sdk.export import export_firmware
 from clae_sdk.export.host import FIRMWARE
 from clae_sdk.sim.params import SimConfig
-from clae_sdk.sim.sdf import EMPTY_DISTANCE, grid_offsets, sdf_grid
+from clae_sdk.sim.sdf import EMPTY_DISTANCE
 
 
 def _flags() -> dict[str, int]:
@@ -47,9 +48,6 @@ OBSTACLE_RADIUS, CAMERA_RADIUS = FLAG["OBSTACLE_RADIUS"], FLAG["CAMERA_RADIUS"]
 OBSTACLE_INVALID, CAMERA_INVALID = FLAG["OBSTACLE_INVALID"], FLAG["CAMERA_INVALID"]
 NEW = POS | GOAL | RATE | ROT | V_REF | OBSTACLE_RADIUS | CAMERA_RADIUS
 CAMERA = 3  # CLAE_BEHAVIOR_CAMERA
-EYE = np.eye(3, dtype=np.float32).reshape(9)
-HOVER = {"pos": [0.0, 0.0, 1.0], "vel": [0.1, 0.0, 0.0], "rot": EYE, "omega": [0.0, 0.0, 0.0],
-         "goal": [1.0, 1.0, 1.5], "v_ref": [0.3, 0.0, 0.0]}
 GYRO_FULL_SCALE = 2000.0 * math.pi / 180.0  # BMI088, rad/s
 DEG_TO_RAD = np.float32(0.017453292)        # the app's conversion of the gyro (deg/s)
 
@@ -62,12 +60,6 @@ def test_the_bounds_are_the_simulator_s_room_and_the_gyro_s_range():
     rate = _constant("CLAE_RATE_MAX")
     assert GYRO_FULL_SCALE < rate < 1.01 * GYRO_FULL_SCALE  # a saturated reading passes
     assert len(set(FLAG.values())) == len(FLAG)  # every flag its own bit
-
-
-def step(core, robot: int = 0, now_ms: int = 0, steer: bool = True, **changes):
-    state = {**HOVER, **changes}
-    return core.robot_step(robot, state["pos"], state["vel"], state["rot"], state["omega"],
-                           state["goal"], state["v_ref"], now_ms, steer)
 
 
 def _rotation(axis, angle: float) -> np.ndarray:
@@ -135,14 +127,6 @@ def test_a_unit_quaternion_s_rotation_passes(base):
         assert not step(base, steer=False, rot=rot)["flags"] & ROT
 
 
-def _sim_sdf(pos, obstacles: np.ndarray, radius: float) -> np.ndarray:
-    o = torch.as_tensor(obstacles, dtype=torch.float32).reshape(-1, 2)
-    p = torch.as_tensor(pos, dtype=torch.float32)
-    dx = (p[0] - o[:, 0]).view(1, -1, 1)
-    dy = (p[1] - o[:, 1]).view(1, -1, 1)
-    return sdf_grid(dx, dy, grid_offsets(0.1), radius)[:, 0, 0].numpy()
-
-
 OBSTACLES = np.array([[0.8, 0.2], [-1.5, 2.0]], np.float32)
 FALLBACK_RADIUS = _constant("CLAE_DEFAULT_OBSTACLE_RADIUS")
 
@@ -154,7 +138,7 @@ def test_an_out_of_range_obstacle_radius_is_replaced_by_the_trained_one(base, ra
     out = step(base, steer=False)
     assert out["flags"] & OBSTACLE_RADIUS and not out["flags"] & (STATE_INVALID | OBSTACLE_INVALID)
     # the obstacles stay visible, at 0.3 m (radius -5 read them 5 m further away)
-    assert max_err(out["obs"][31:], _sim_sdf(HOVER["pos"], OBSTACLES, FALLBACK_RADIUS)) < TOL
+    assert max_err(out["obs"][31:], sim_sdf(HOVER["pos"], OBSTACLES, FALLBACK_RADIUS)) < TOL
     assert np.isfinite(out["actions"]).all()
 
 
@@ -163,7 +147,7 @@ def test_an_obstacle_radius_in_range_is_used(base, radius):
     base.set_obstacles(OBSTACLES, 2, radius)
     out = step(base, steer=False)
     assert not out["flags"] & (OBSTACLE_RADIUS | OBSTACLE_INVALID)
-    assert max_err(out["obs"][31:], _sim_sdf(HOVER["pos"], OBSTACLES, radius)) < TOL
+    assert max_err(out["obs"][31:], sim_sdf(HOVER["pos"], OBSTACLES, radius)) < TOL
 
 
 def test_an_obstacle_outside_the_room_is_skipped(base):
@@ -172,7 +156,7 @@ def test_an_obstacle_outside_the_room_is_skipped(base):
     out = step(base, steer=False)
     assert out["flags"] & OBSTACLE_INVALID and not out["flags"] & OBSTACLE_RADIUS
     assert np.isfinite(out["obs"]).all()  # 1e30 away made the SDF infinite before
-    assert max_err(out["obs"][31:], _sim_sdf(HOVER["pos"], obstacles[1:2], 0.3)) < TOL
+    assert max_err(out["obs"][31:], sim_sdf(HOVER["pos"], obstacles[1:2], 0.3)) < TOL
 
 
 def test_no_obstacles_do_not_check_the_radius(base):

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
-from ray_helpers import log_headers
+from ray_helpers import start_quick_clae_run, steer_worker_pid
 
 pytest.importorskip("ray")
 
@@ -23,20 +21,14 @@ def _alive(pid: int) -> bool:
 
 
 def test_ctrl_c_cancels_the_running_stages(cluster, tmp_path):
-    from clae_sdk.runfile.reproduce import RUNS_DIR
-
     out = tmp_path / "clae"
-    driver = subprocess.Popen(
-        [sys.executable, "-m", "clae_sdk", "run", str(RUNS_DIR / "velocity" / "clae.toml"),
-         "--quick", "--out", str(out), "--ray", cluster.address],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    driver = start_quick_clae_run(out, cluster.address)
     try:
         start = time.monotonic()
         while not (out / "steer" / "steer_config.json").is_file():
             assert time.monotonic() - start < 600 and driver.poll() is None
             time.sleep(0.05)
-        header = [h for h in log_headers(out) if " steer: " in h][-1]
-        worker = int(header.rsplit("pid ", 1)[1])
+        worker = steer_worker_pid(out)
         driver.send_signal(signal.SIGINT)
         output, _ = driver.communicate(timeout=300)
     finally:

@@ -6,13 +6,11 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from ray_helpers import log_headers, numbers
+from ray_helpers import log_headers, numbers, start_quick_clae_run, steer_worker_pid
 
 pytest.importorskip("ray")
 
@@ -26,20 +24,14 @@ def _wait_for(check, timeout: float = 600.0, what: str = "") -> None:
 
 def test_a_worker_killed_mid_stage_is_retried_with_the_same_results(cluster, baseline,
                                                                     tmp_path):
-    from clae_sdk.runfile.reproduce import RUNS_DIR
-
     out = tmp_path / "clae"
-    driver = subprocess.Popen(
-        [sys.executable, "-m", "clae_sdk", "run", str(RUNS_DIR / "velocity" / "clae.toml"),
-         "--quick", "--out", str(out), "--ray", cluster.address],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    driver = start_quick_clae_run(out, cluster.address)
     try:
         steer = out / "steer"
         # the steer stage is under way: its record is written, its actor not yet
         _wait_for(lambda: (steer / "steer_config.json").is_file(), what="the steer stage")
         assert not (steer / "actor" / "config.json").exists()
-        header = [h for h in log_headers(out) if " steer: " in h][-1]
-        os.kill(int(header.rsplit("pid ", 1)[1]), signal.SIGKILL)
+        os.kill(steer_worker_pid(out), signal.SIGKILL)
         output, _ = driver.communicate(timeout=900)
     finally:
         if driver.poll() is None:

@@ -15,11 +15,8 @@ from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 from clae_hw.bridge.errors import LinkTimeout
 
 SUPERVISOR_ARM = 0x01
-SUPERVISOR_EMERGENCY_STOP = 0x03
 SUPERVISOR_REPLY = 0x80
 SUPERVISOR_PROTOCOL = 12  # CRTP protocol version with the supervisor port
-SUPERVISOR_COMMAND = 1    # supervisor port channel of commands
-PLATFORM_COMMAND = 0      # platform port channel of the legacy arming request
 
 
 def arm(cf: Any, label: str, on: bool = True, timeout: float = 0.25,
@@ -68,26 +65,12 @@ def land(cf: Any, duration: float, height: float = 0.0) -> None:
 
 
 def emergency_stop(cf: Any, enable: tuple[str, int] | None = None) -> None:
-    """One round of the emergency stop: the supervisor's emergency stop (motors off and
-    locked until a reboot, whatever the controller asks), CLAE off (``enable`` = (param
-    name, type byte) set to 0 by name, which needs no TOC; in force mode the core ignores
-    the commander), high-level ``stop()``, the stop setpoint, the notify-setpoint-stop and
-    a disarm request. Motors go off."""
-    pk = CRTPPacket()
-    pk.set_header(CRTPPort.SUPERVISOR, SUPERVISOR_COMMAND)
-    pk.data = bytes((SUPERVISOR_EMERGENCY_STOP,))
-    cf.send_packet(pk)
-    if enable is not None:
-        cf.param.set_value_raw(enable[0], enable[1], 0)
-    cf.high_level_commander.stop()
-    cf.commander.send_stop_setpoint()
-    cf.commander.send_notify_setpoint_stop()
-    if cf.platform.get_protocol_version() >= SUPERVISOR_PROTOCOL:
-        cf.supervisor.send_arming_request(False)
-    else:  # not connected yet (version unknown) or old firmware: both forms of the request
-        for port, channel in ((CRTPPort.SUPERVISOR, SUPERVISOR_COMMAND),
-                              (CRTPPort.PLATFORM, PLATFORM_COMMAND)):
-            pk = CRTPPacket()
-            pk.set_header(port, channel)
-            pk.data = bytes((SUPERVISOR_ARM, 0))
-            cf.send_packet(pk)
+    """One round of the emergency stop through cflib's link: the packets of
+    ``clae_hw.estop.stop_packets`` (the supervisor's emergency stop, which stops the motors
+    and locks the drone until a reboot whatever the controller asks; CLAE off, ``enable`` =
+    (param name, type byte) set to 0 by name, which needs no TOC; high-level ``stop()``, the
+    stop setpoint, notify-setpoint-stop and a disarm request). Motors go off."""
+    from clae_hw.estop import stop_packets
+
+    for packet in stop_packets(enable):
+        cf.send_packet(CRTPPacket(packet[0], packet[1:]))

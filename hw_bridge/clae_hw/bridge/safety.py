@@ -58,14 +58,13 @@ def assess(view: StateView, policy: SafetyPolicy,
     ``estimate``."""
     if lost_reason is not None:
         return LINK, f"cflib reports the connection lost ({lost_reason})"
-    if view.drone_age > policy.max_age or view.age > policy.max_age / BACKSTOP_RATE:
+    if not fresh(view, policy):
         return LINK, f"no log data for {view.age:.2f} s{_in_drone_time(view.drone_age, view)}" \
                      f" (limit {policy.max_age:g} s)"
     bad = [name for name in STATE if name in view.values and not _finite(view.values[name])]
     if bad:
         return ESTIMATE, f"non-finite state estimate ({', '.join(bad)})"
-    if view.drone_frozen_for > policy.stale_after or \
-            view.frozen_for > policy.stale_after / BACKSTOP_RATE:
+    if _beyond(view.drone_frozen_for, view.frozen_for, policy.stale_after):
         return ESTIMATE, (f"stale state estimate: its timestamp has not advanced for "
                           f"{view.frozen_for:.2f} s"
                           f"{_in_drone_time(view.drone_frozen_for, view)}")
@@ -74,7 +73,12 @@ def assess(view: StateView, policy: SafetyPolicy,
 
 def fresh(view: StateView, policy: SafetyPolicy) -> bool:
     """Whether the drone's newest state estimate is within ``max_age`` (its time)."""
-    return view.drone_age <= policy.max_age and view.age <= policy.max_age / BACKSTOP_RATE
+    return not _beyond(view.drone_age, view.age, policy.max_age)
+
+
+def _beyond(drone_seconds: float, wall_seconds: float, limit: float) -> bool:
+    """Past ``limit`` s of the drone's time, or past the wall-clock backstop of it."""
+    return drone_seconds > limit or wall_seconds > limit / BACKSTOP_RATE
 
 
 def _in_drone_time(seconds: float, view: StateView) -> str:

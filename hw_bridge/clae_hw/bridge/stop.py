@@ -2,9 +2,10 @@
 second Ctrl-C), ``stop_uris`` from a fresh process for the links that ``clae hw stop``
 (``clae_hw.estop``, standard library only, for ``udp://`` and ``radio://``) hands to cflib.
 
-Each drone gets, in its own thread, a few rounds of ``commands.emergency_stop``: CLAE off
-(``clae.enable = 0`` set by name, no TOC needed), high-level ``stop()``, the stop setpoint,
-notify-setpoint-stop and a disarm request; none of these is answered, so they are repeated.
+Each drone gets, in its own thread, a few rounds of ``commands.emergency_stop`` (the
+packets of ``clae_hw.estop.stop_packets``: the supervisor's emergency stop, CLAE off by
+name, high-level ``stop()``, the stop setpoint, notify-setpoint-stop and a disarm request);
+none of these is answered, so they are repeated.
 ``stop_uris`` opens a link without waiting for the connection (cflib's ``open_link``
 returns once the link driver is up, before any TOC), so drones whose link is down cost
 nothing and hold nobody up; it says only whether the rounds were sent, not whether they

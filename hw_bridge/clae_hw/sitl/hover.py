@@ -324,9 +324,6 @@ class HoverModel:
             self._pos[2] += vz * TICK_S
         self._yaw += v[2] * TICK_S
 
-    def _velocity(self, t: float) -> tuple[float, ...]:
-        return tuple(self._vel)
-
     def state(self) -> dict[str, float]:
         """``x y z vx vy vz roll pitch yaw`` now (m, m/s, degrees)."""
         with self._lock:
